@@ -17,7 +17,7 @@ from catkin_pkg.package import InvalidPackage, parse_package, parse_package_stri
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
-PY_PKGS = ("boom_sensors", "boom_arc_controller", "boom_plant_sim")
+PY_PKGS = ("boom_sensors", "boom_arc_controller", "boom_plant_sim", "boom_tools")
 MSG_PKG = "boom_msgs"
 
 COMMON_EXEC_DEPENDS = {
@@ -35,6 +35,10 @@ EXTRA_EXEC_DEPENDS = {
         "boom_sensors", "boom_arc_controller", "rosgraph_msgs", "python3-matplotlib",
     },
     "boom_arc_controller": {"boom_sensors", "std_srvs", "rosgraph_msgs"},
+    "boom_tools": {
+        "boom_sensors", "boom_arc_controller", "boom_plant_sim", "rosgraph_msgs",
+        "python3-matplotlib",
+    },
 }
 
 # Every message: field name -> rosidl type, as specified in docs/BUILD.md and the .msg files.
@@ -47,6 +51,8 @@ MESSAGES: dict[str, dict[str, str]] = {
         "sensor_positions_m": "sequence<double>",
         "sensor_valid": "sequence<boolean>",
         "valid": "boolean",
+        "sensor_status": "sequence<uint8>",
+        "held_for_s": "double",
     },
     "CylinderSetpoint": {
         "header": "std_msgs/Header",
@@ -54,6 +60,7 @@ MESSAGES: dict[str, dict[str, str]] = {
         "velocity_m_s": "double",
         "acceleration_m_s2": "double",
         "jerk_m_s3": "double",
+        "valid": "boolean",
     },
     "CylinderState": {
         "header": "std_msgs/Header",
@@ -78,6 +85,8 @@ MESSAGES: dict[str, dict[str, str]] = {
         "z3": "double",
         "theta_hat": "sequence<double>",
         "control_v": "double",
+        "holding": "boolean",
+        "hold_reason": "string",
     },
     "PlatformMotion": {
         "header": "std_msgs/Header",

@@ -21,7 +21,7 @@ VENV="$ROOT/.venv"
 STAMP="$VENV/.bootstrap.stamp"
 BUILD_DIR="$VENV/.bootstrap-build/boom_msgs"
 PYTHON="${BOOTSTRAP_PYTHON:-python3}"
-PY_PKGS=(boom_sensors boom_arc_controller boom_plant_sim)
+PY_PKGS=(boom_sensors boom_arc_controller boom_plant_sim boom_tools)
 
 log() { echo "bootstrap: $*"; }
 die() {

@@ -6,7 +6,6 @@ Every graph gets its own rclpy Context and ROS domain; all spins are bounded.
 
 from __future__ import annotations
 
-import itertools
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +15,12 @@ from rclpy.parameter import Parameter
 from boom_plant_sim.ros_graph import Graph, run_in_process
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import run_metrics, simulate
+from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
-_domains = itertools.count(120)
+_domains = domain_ids(0)
 
 
 def _graph(controller: str = "arc", duration_s: float = 2.0) -> Graph:

@@ -89,6 +89,7 @@ class SetpointNode(Node):
         out.velocity_m_s = sp.velocity_m_s
         out.acceleration_m_s2 = sp.acceleration_m_s2
         out.jerk_m_s3 = sp.jerk_m_s3
+        out.valid = True
         self.pub.publish(out)
 
 

@@ -23,3 +23,9 @@ float64[] theta_hat
 
 # Control output before saturation [V].
 float64 control_v
+
+# True while the controller holds (valve null): stale or invalid setpoint or state, the
+# valve driver not applying its commands (disabled, watchdog, override, monitor-only).
+bool holding
+# Why it holds ("" when not holding).
+string hold_reason

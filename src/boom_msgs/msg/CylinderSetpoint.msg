@@ -10,3 +10,7 @@ float64 velocity_m_s
 float64 acceleration_m_s2
 # Rod jerk [m/s^3].
 float64 jerk_m_s3
+
+# False: hold. The controller nulls the valve and keeps integrators and adaptation frozen
+# (no valid roll estimate, or the setpoint generator is re-engaging).
+bool valid

@@ -18,3 +18,16 @@ bool[] sensor_valid
 
 # True when roll_rad and roll_rate_rad_s are usable.
 bool valid
+
+# Health of each sensor, same order as heights_m (the commercial systems' fault classes).
+uint8[] sensor_status
+uint8 SENSOR_OK = 0
+uint8 SENSOR_NO_COMMUNICATION = 1   # no message within the sensor timeout
+uint8 SENSOR_NO_READING = 2         # a message without a reading (no echo: +Inf, NaN)
+uint8 SENSOR_OUT_OF_RANGE = 3       # outside the sensor's [min_range, max_range]
+uint8 SENSOR_STUCK = 4              # the same reading for longer than allowed
+uint8 SENSOR_SPIKE = 5              # an outlier against the others and its own history
+uint8 SENSOR_INVALID = 6            # malformed: wrong frame id, stamp in the future or past
+
+# Time for which roll_rad has been held at the last good value [s]; 0 when fresh.
+float64 held_for_s
