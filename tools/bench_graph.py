@@ -53,9 +53,11 @@ def main() -> None:
         if runner is run_in_processes:
             print("  resident memory (MB): " + ", ".join(
                 f"{k} {v:.0f}" for k, v in m["rss_mb"].items()), flush=True)
-    cases = (("2 kHz, second core idle", 0.0005, False), ("2 kHz, second core busy", 0.0005, True),
+    cases = (("2 kHz, second core idle", 0.0005, False),
+             ("2 kHz, second core busy", 0.0005, True),
              ("1 kHz, second core idle", 0.001, False))
-    for where, runner in (("one process", run_in_process), ("one process per node", run_in_processes)):
+    runners = (("one process", run_in_process), ("one process per node", run_in_processes))
+    for where, runner in runners:
         for label, period, busy in cases:
             hog = _busy() if busy else None
             try:
@@ -68,10 +70,13 @@ def main() -> None:
                 if hog is not None:
                     hog.kill()
                     hog.wait()
-            print(f"realtime {where}, {label}: tick lateness p50 {m['tick_lateness_p50_us']:.0f} us, "
-                  f"p99 {m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} us; "
+            print(f"realtime {where}, {label}: tick lateness "
+                  f"p50 {m['tick_lateness_p50_us']:.0f} us, "
+                  f"p99 {m['tick_lateness_p99_us']:.0f} us, "
+                  f"max {m['tick_lateness_max_us']:.0f} us; "
                   f"missed deadlines {m['missed_deadlines']} ({100 * m['missed_fraction']:.3f} %); "
                   f"M_e {m['Me_deg']:.4f} deg", flush=True)
+
 
 if __name__ == "__main__":
     main()

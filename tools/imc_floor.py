@@ -38,7 +38,7 @@ def main() -> None:
     # test 2: the target roll itself; steady state (the 1 - exp(-t) ramp has died out)
     sc = load_scenario(ROOT / "config" / "scenarios" / "paper_tc2.yaml")
     period = 1.0 / 0.2
-    t = 20.0 + np.arange(int(round(2 * period / dt))) * dt
+    t = 20.0 + np.arange(round(2 * period / dt)) * dt
     d, _, _ = sc.target_roll.sample(t)
     spec = np.fft.rfft(d)
     f = np.fft.rfftfreq(len(d), dt)
