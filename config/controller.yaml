@@ -32,5 +32,19 @@ controller:
     arc.theta_max: [1000.0, 5.0, 75.0, 2.0e-12]  # [per θ], each in [-1000000000, 1000000000]
     # velocity observer bandwidth.
     observer.bandwidth_hz: 60.0  # [Hz], in (0, 500]
+    # hold when no good /boom/cylinder/setpoint for this long (10 control periods: above the 1 ms
+    # worst timer lateness measured at 2 kHz, docs/GRAPH.md; 1/900 of the boom's 4.4 s period).
+    setpoint_timeout_s: 0.005  # [s], in [0.001, 1], read-only
+    # hold when no good /boom/cylinder/state for this long (same reasoning as setpoint_timeout_s).
+    state_timeout_s: 0.005  # [s], in [0.001, 1], read-only
+    # reject messages stamped further ahead of the node clock (the clock may lag a message by a few
+    # periods across processes).
+    max_future_s: 0.005  # [s], in [0, 1]
+    # header.frame_id required on /boom/cylinder/setpoint.
+    setpoint_frame_id: "boom_cylinder"
+    # header.frame_id required on /boom/cylinder/state.
+    state_frame_id: "boom_cylinder"
+    # publish /diagnostics every N periods (and at every hold or re-engage).
+    diagnostics_every_periods: 2000  # in [1, 1000000000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

@@ -14,5 +14,23 @@ setpoint:
     model.b0: 1.993  # [1/s²], in (0, 1000]
     # denominator b1 = 2ζω_n.
     model.b1: 0.834  # [1/s], in (0, 1000]
+    # hold when no good /boom/roll for this long (input timeout: 10 control periods; above the 1 ms
+    # worst timer lateness measured at 2 kHz (docs/GRAPH.md), 1/900 of the boom's 4.4 s period).
+    roll_timeout_s: 0.005  # [s], in [0.001, 1], read-only
+    # hold when no good /boom/cylinder/state for this long (same reasoning as roll_timeout_s).
+    state_timeout_s: 0.005  # [s], in [0.001, 1], read-only
+    # reject messages stamped further ahead of the node clock (the clock may lag a message by a few
+    # periods across processes).
+    max_future_s: 0.005  # [s], in [0, 1]
+    # header.frame_id required on /boom/roll.
+    roll_frame_id: "boom"
+    # header.frame_id required on /boom/cylinder/state.
+    state_frame_id: "boom_cylinder"
+    # hand-over from the cylinder to the roll-derived trajectory after a hold (C³ blend). 0.5 s: a
+    # 10 mm difference then needs at most 44 mm/s, a ninth of the valve's 0.41 m/s, so the ARC does
+    # not saturate.
+    reengage_time_s: 0.5  # [s], in [0.001, 10]
+    # publish /diagnostics every N periods (and at every hold or re-engage).
+    diagnostics_every_periods: 2000  # in [1, 1000000000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

@@ -1,18 +1,53 @@
-# Parameters of the valve_driver node; docs/PARAMETERS.md lists every parameter. The values here
-# are the schema's defaults. Load with: --ros-args --params-file config/valve_driver.yaml
+# Parameters of the valve_driver node; docs/PARAMETERS.md lists every parameter, docs/DRIVERS.md
+# the modes. The values here are the schema's defaults. Load with:
+# --ros-args --params-file config/valve_driver.yaml
 valve_driver:
   ros__parameters:
-    # Valve voltage limit; commands beyond ±max_voltage_v are saturated.
+    # Valve voltage limit; commands beyond ±max_voltage_v are saturated (the paper's valve card: ±10
+    # V).
     max_voltage_v: 10.0  # [V], in (0, 10]
     # Drive the valve from the start (else 0 V until ~/enable).
     start_enabled: true  # read-only
+    # Configure and activate the lifecycle node at start (as nav2's lifecycle manager autostart);
+    # false: wait in unconfigured for ~/change_state.
+    autostart: true  # read-only
     # Where the applied voltage goes.
-    backend: "loopback"  # one of loopback, read-only
+    backend: "loopback"  # one of loopback, can, read-only
+    # python-can interface of the can backend (socketcan on the sprayer computer, virtual for
+    # tests).
+    can_interface: "socketcan"  # read-only
+    # CAN channel of the can backend.
+    can_channel: "can0"  # read-only
+    # 11-bit frame id of the valve module (0x200, this project's layout, docs/DRIVERS.md).
+    can_id: 512  # in [0, 2047], read-only
     # Command input (boom_msgs/ValveCommand).
     command_topic: "/boom/valve/command"  # read-only
     # What went to the valve (boom_msgs/ValveCommand, the command's stamp).
     applied_topic: "/boom/valve/applied"  # read-only
-    # Publish a DiagnosticStatus on /diagnostics every N commands.
+    # Operator's valve command in override (boom_msgs/ValveCommand).
+    manual_topic: "/boom/valve/manual"  # read-only
+    # Cylinder position for the soft stroke limits (boom_msgs/CylinderState).
+    cylinder_state_topic: "/boom/cylinder/state"  # read-only
+    # Command deadline: a controller command older than this nulls the valve and reports ERROR (4
+    # control periods of 0.5 ms).
+    deadline_s: 0.002  # [s], in (0, 1]
+    # Period of the deadline check on the node's clock (the paper's control period; the null comes
+    # at most this long after the deadline).
+    watchdog_period_s: 0.0005  # [s], in (0, 0.1], read-only
+    # In override, an operator command older than this nulls the valve (operator inputs arrive at
+    # 10-50 Hz).
+    manual_deadline_s: 0.2  # [s], in (0, 10]
+    # Slew limit of the valve voltage, 0 = off (paper TC1 needs up to 634 V/s, TC2 2538 V/s; the 100
+    # Hz valve at full scale 6283 V/s).
+    slew_rate_v_s: 0.0  # [V/s], in [0, 1000000]
+    # Cylinder end stops at ±end_stop_m from mid stroke (paper: ±100 mm).
+    end_stop_m: 0.1  # [m], in (0, 1]
+    # Soft stroke limits this far inside the end stops: commands driving further out are refused (0
+    # = off; 97 mm, outside the setpoint's 95 mm limit).
+    soft_limit_m: 0.003  # [m], in [0, 1]
+    # Monitor-only: the controller runs and publishes, the valve stays at 0 V.
+    monitor_only: false
+    # Publish a DiagnosticStatus on /diagnostics every N commands (and at once on a mode change).
     diagnostics_every_commands: 2000  # in [1, 1000000000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

@@ -1,21 +1,32 @@
-"""ROS domain ids for the tests that start graphs: a private range per pytest run.
+"""ROS domain ids for the tests that start graphs: a private, disjoint slice per test file.
 
-``BOOM_TEST_DOMAIN_BASE`` (default 120) moves the range, so that two test runs on one machine
-(two checkouts, two terminals) do not discover each other's nodes. Each test file takes ids
-from its own slice of 10 so that files do not share one either.
+``BOOM_TEST_DOMAIN_BASE`` (default 120) moves the whole range, so that two test runs on one
+machine (two checkouts, two terminals) do not discover each other's nodes. Each test file asks
+for its own slice, ``domain_ids(offset, size)``; the slices below must not overlap (a test in
+tests/test_workspace.py checks the calls), so no two files ever share an id, even when a file's
+nodes outlive it in a child process.
+
+    graph 0+20, sensor faults 20+10, controller node 30+15, adversarial 45+5, state stops 50+6,
+    re-engage 56+6, controller killed 62+4, graph modes 66+4, recorder 70+6, replay 76+6,
+    bag cli 82+4, rerun 86+4, colcon 90+1
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 from collections.abc import Iterator
 
 BASE = int(os.environ.get("BOOM_TEST_DOMAIN_BASE", "120"))
+# Fast DDS maps a domain to UDP ports; ids above 232 do not fit the port range.
+MAX_DOMAIN_ID = 232
 
-def domain_ids(offset: int) -> Iterator[int]:
-    """Domain ids BASE+offset, BASE+offset+1, ... (ROS allows 0..232 with Fast DDS)."""
+
+def domain_ids(offset: int, size: int) -> Iterator[int]:
+    """The ids BASE+offset .. BASE+offset+size-1, in order; more raises RuntimeError."""
     start = BASE + offset
-    if not 0 <= start <= 222:
-        raise ValueError(f"BOOM_TEST_DOMAIN_BASE + {offset} = {start}: must be within 0..222")
-    return itertools.count(start)
+    if start < 0 or start + size - 1 > MAX_DOMAIN_ID:
+        raise ValueError(f"BOOM_TEST_DOMAIN_BASE={BASE}: slice {offset}+{size} gives ids "
+                         f"{start}..{start + size - 1}, outside 0..{MAX_DOMAIN_ID}")
+    yield from range(start, start + size)
+    raise RuntimeError(f"the test file's domain slice {offset}+{size} is used up: enlarge it "
+                       f"in its domain_ids() call and in tests/domains.py")

@@ -16,18 +16,31 @@ from pathlib import Path
 
 import pytest
 
+from domains import domain_ids
+
 ROOT = Path(__file__).resolve().parents[1]
+DOMAIN = next(domain_ids(90, 1))
 VENV = Path(sys.prefix)
 
 EXECUTABLES = {
-    ("boom_sensors", "roll_estimator"): ["--ros-args", "-p", "left_position_m:=-20.0"],
+    ("boom_sensors", "roll_estimator"): ["--ros-args", "-p", "sensor_positions_m:=[13.0]"],
+    ("boom_sensors", "height_sensor"): ["--ros-args", "-p", "max_range_m:=0.01"],
+    ("boom_sensors", "cylinder_sensor"): ["--ros-args", "-p", "sim_position_m:=0.5"],
     ("boom_arc_controller", "setpoint"): ["--ros-args", "-p", "stroke_limit_m:=0.5"],
     ("boom_arc_controller", "controller"): ["--ros-args", "-p", "controller:=lqr"],
+    ("boom_tools", "rerun_view"): ["--ros-args", "-p", "rate_hz:=0.0"],
+    ("boom_tools", "recorder"): ["--ros-args", "-p", "max_bag_size_mb:=-1.0"],
+    ("boom_tools", "replay"): ["--ros-args", "-p", "rate:=0.0"],
     ("boom_arc_controller", "valve_driver"): ["--ros-args", "-p", "max_voltage_v:=20.0"],
     ("boom_plant_sim", "plant_sim"): ["--ros-args", "-p", "lockstep_timeout_s:=-1.0"],
 }
 BAD_PARAM = {
-    "roll_estimator": "left_position_m",
+    "roll_estimator": "sensor_positions_m",
+    "height_sensor": "max_range_m",
+    "cylinder_sensor": "sim_position_m",
+    "rerun_view": "rate_hz",
+    "recorder": "max_bag_size_mb",
+    "replay": "rate",
     "setpoint": "stroke_limit_m",
     "controller": "controller",
     "valve_driver": "max_voltage_v",
@@ -60,16 +73,19 @@ def test_node_executable_is_where_ros2_run_looks_and_starts(
     assert path.is_file() and os.access(path, os.X_OK), f"{path} missing"
     assert (install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).exists()
     assert (install / pkg / "share" / pkg / "package.xml").exists()
-    env = dict(os.environ, ROS_DOMAIN_ID="151")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     proc = subprocess.run([str(path), *EXECUTABLES[(pkg, exe)]], capture_output=True, text=True,
                           timeout=120, env=env, cwd=ROOT)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert BAD_PARAM[exe] in proc.stderr
 
 
-@pytest.mark.parametrize("exe", ["boom-sim", "boom_graph"])
-def test_console_tools_are_installed_and_print_help(install: Path, exe: str) -> None:
-    path = install / "boom_plant_sim" / "lib" / "boom_plant_sim" / exe
+@pytest.mark.parametrize(("pkg", "exe"), [("boom_plant_sim", "boom-sim"),
+                                          ("boom_plant_sim", "boom_graph"),
+                                          ("boom_tools", "boom-bag"),
+                                          ("boom_tools", "boom-report")])
+def test_console_tools_are_installed_and_print_help(install: Path, pkg: str, exe: str) -> None:
+    path = install / pkg / "lib" / pkg / exe
     assert path.is_file()
     proc = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr

@@ -34,10 +34,13 @@ EXTRA_EXEC_DEPENDS = {
     "boom_plant_sim": {
         "boom_sensors", "boom_arc_controller", "rosgraph_msgs", "python3-matplotlib",
     },
-    "boom_arc_controller": {"boom_sensors", "std_srvs", "rosgraph_msgs"},
+    "boom_arc_controller": {
+        "boom_sensors", "std_srvs", "rosgraph_msgs", "lifecycle_msgs", "python3-can",
+    },
+    "boom_sensors": {"lifecycle_msgs", "python3-can", "python3-serial"},
     "boom_tools": {
         "boom_sensors", "boom_arc_controller", "boom_plant_sim", "rosgraph_msgs",
-        "python3-matplotlib",
+        "python3-matplotlib", "rcl_interfaces", "builtin_interfaces",
     },
 }
 
@@ -315,3 +318,18 @@ def test_direct_pins_agree_with_constraints() -> None:
     for name in ("runtime.txt", "build.txt", "dev.txt"):
         for dist, version in _pins(req / name).items():
             assert constraints.get(dist) == version, f"{name}: {dist}=={version}"
+
+
+def test_test_files_take_disjoint_ros_domain_slices() -> None:
+    """tests/domains.py: no two test files may share a ROS domain id."""
+    import itertools
+    import re
+
+    slices = []
+    for f in sorted((ROOT / "tests").rglob("*.py")):
+        for m in re.finditer(r"domain_ids\((\d+), (\d+)\)", f.read_text()):
+            slices.append((int(m[1]), int(m[2]), f.name))
+    assert len(slices) >= 10
+    slices.sort()
+    for (o1, n1, f1), (o2, _n2, f2) in itertools.pairwise(slices):
+        assert o1 + n1 <= o2, f"{f1} ({o1}+{n1}) overlaps {f2} (from {o2})"

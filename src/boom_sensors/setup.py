@@ -24,6 +24,8 @@ setup(
     entry_points={
         'console_scripts': [
             'roll_estimator = boom_sensors.roll_estimator_node:main',
+            'height_sensor = boom_sensors.height_sensor_node:main',
+            'cylinder_sensor = boom_sensors.cylinder_sensor_node:main',
         ],
     },
 )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -360,3 +361,168 @@ def test_arc_tracks_its_design_model_within_50_um(design_model_errors: dict[str,
 
 def test_arc_beats_pi_on_the_design_model(design_model_errors: dict[str, float]) -> None:
     assert design_model_errors["arc"] < design_model_errors["pi"], design_model_errors
+
+
+# ------------------------------------------------------------------ NaN guard, hold, re-engage
+
+_BAD = (math.nan, math.inf, -math.inf)
+
+
+@pytest.mark.parametrize("bad", _BAD)
+@pytest.mark.parametrize("where", ["y", "v", "p", "xd", "vd", "ad", "jd"])
+def test_arc_non_finite_input_never_enters_theta_hat_and_gives_zero_volts(
+    bad: float, where: str
+) -> None:
+    c = ArcController(ArcConfig(), DT, SCALAR_OPS)
+    for _ in range(50):  # some adaptation first
+        c.step(_sp(0.01, 0.01), 0.0, 0.0, 1.0e5)
+    before = list(c.theta_hat)
+    args = {"y": 0.0, "v": 0.0, "p": 1.0e5, "xd": 0.01, "vd": 0.0, "ad": 0.0, "jd": 0.0}
+    args[where] = bad
+    u = c.step(_sp(args["xd"], args["vd"], args["ad"], args["jd"]), args["y"], args["v"],
+               args["p"])
+    assert u == 0.0
+    assert c.theta_hat == before
+    assert all(math.isfinite(x) for x in c.status()["theta_hat"])
+    assert math.isfinite(c.step(_sp(0.01), 0.0, 0.0, 1.0e5))  # and it goes on
+
+
+@pytest.mark.parametrize("bad", _BAD)
+def test_pi_non_finite_input_never_enters_the_integrator(bad: float) -> None:
+    c = PiController(PiConfig(), DT, SCALAR_OPS)
+    c.step(_sp(0.002), 0.0, 0.0, 0.0)
+    before = c.integral
+    assert c.step(_sp(bad), 0.0, 0.0, 0.0) == 0.0
+    assert c.step(_sp(0.002), bad, 0.0, 0.0) == 0.0
+    assert c.integral == before
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(allow_nan=True, allow_infinity=True, width=32)] * 4),
+                min_size=1, max_size=30))
+def test_arc_theta_hat_stays_finite_under_arbitrary_inputs(rows: list[tuple[float, ...]]) -> None:
+    c = ArcController(ArcConfig(), DT, SCALAR_OPS)
+    for y, v, p, xd in rows:
+        u = c.step(_sp(xd), y, v, p)
+        assert math.isfinite(u) and abs(u) <= 10.0
+        assert all(math.isfinite(t) for t in c.theta_hat)
+
+
+def _supervisor(controller: str) -> Any:
+    from boom_arc_controller.supervisor import ControllerSupervisor, SupervisorConfig
+
+    return ControllerSupervisor(SupervisorConfig(controller=controller), DT)
+
+
+@pytest.mark.parametrize("controller", ["arc", "pi"])
+def test_hold_freezes_theta_hat_and_integrator(controller: str) -> None:
+    sup = _supervisor(controller)
+    for k in range(400):
+        sup.step(_sp(0.005 * math.sin(k * 0.01)), 0.0, 2.0e5)
+    ctrl = sup.controller
+    frozen = (list(ctrl.theta_hat) if controller == "arc" else ctrl.integral)
+    for _ in range(2000):  # 1 s in hold with a large tracking error (monitor-only)
+        shadow = sup.hold_step(_sp(0.05), 0.0, 2.0e5)
+        assert math.isfinite(shadow)
+    assert (list(ctrl.theta_hat) if controller == "arc" else ctrl.integral) == frozen
+    assert sup.controller is ctrl
+
+
+@pytest.mark.parametrize("controller", ["arc", "pi"])
+def test_reengage_continues_from_zero_volts_without_a_jump(controller: str) -> None:
+    sup = _supervisor(controller)
+    for k in range(400):
+        sup.step(_sp(0.005 * math.sin(k * 0.01)), 0.0, 2.0e5)
+    for _ in range(100):
+        sup.hold_step(_sp(0.0), 0.003, 2.0e5)
+    sup.reengage(0.0)
+    # the setpoint node restarts at the measured position: y_d = y, derivatives 0
+    u = [sup.step(_sp(0.003), 0.003, 2.0e5) for _ in range(1000)]
+    assert u[0] == 0.0  # the first command after the hold is the 0 V the valve had
+    du = max(abs(b - a) for a, b in itertools.pairwise(u))
+    if controller == "pi":  # e = 0 from the restart: the integrator holds the output at 0 V
+        assert max(abs(x) for x in u) < 1e-9
+    else:
+        # no plant here (y and p_L fixed): the ARC's own law moves by up to 0.5 V per period
+        # once its adaptation runs again; the hand-over offset (2.95 V) decays with 50 ms
+        assert du < 0.6, du
+        assert abs(sup.status()["offset_v"]) < 1e-3
+
+
+@pytest.mark.parametrize("controller", ["arc", "pi"])
+def test_backward_time_jump_restarts_what_integrates(controller: str) -> None:
+    sup = _supervisor(controller)
+    for _ in range(1000):
+        sup.step(_sp(0.01), 0.0, 2.0e5)
+    sup.reset_after_time_jump()
+    nominal = make_controller(controller, DT, SCALAR_OPS)
+    if controller == "arc":
+        assert sup.controller.theta_hat == nominal.theta_hat  # type: ignore[attr-defined]
+    else:
+        assert sup.controller.integral == 0.0
+    u0 = sup.step(_sp(0.02), 0.02, 2.0e5)
+    assert u0 == 0.0 and sup.time_jumps == 1
+    assert math.isfinite(sup.step(_sp(0.02), 0.02, 2.0e5))
+
+
+# ------------------------------------------------------------------ input guards (guard.py)
+
+
+def test_guard_checks_name_the_field_and_the_allowed_range() -> None:
+    from boom_arc_controller.guard import (
+        InputBounds,
+        check_cylinder_state,
+        check_frame,
+        check_roll,
+        check_setpoint,
+        check_stamp,
+    )
+
+    b = InputBounds()
+    assert check_cylinder_state(0.01, 5e6, 5e6, 0.0, b) is None
+    r = check_cylinder_state(math.nan, 5e6, 5e6, 0.0, b)
+    assert r is not None and r.kind == "non_finite" and "state.position_m" in r.detail
+    r = check_cylinder_state(0.5, 5e6, 5e6, 0.0, b)
+    assert r is not None and r.kind == "out_of_range" and "[-0.11, 0.11] m" in r.detail
+    r = check_cylinder_state(0.0, 5e6, 1e9, 0.0, b)
+    assert r is not None and r.kind == "out_of_range" and "pressure_b_pa" in r.detail
+    assert check_setpoint(True, 0.01, 0.1, 1.0, 10.0, b) is None
+    r = check_setpoint(False, 0.01, 0.1, 1.0, 10.0, b)
+    assert r is not None and r.kind == "invalid"
+    r = check_setpoint(True, 0.01, 0.1, 1.0, math.inf, b)
+    assert r is not None and r.kind == "non_finite" and "jerk" in r.detail
+    assert check_roll(True, 0.01, 0.0, (2, 2, 2, 2), b) is None
+    r = check_roll(True, 0.01, 0.0, (100000, 2, 2, 2), b)
+    assert r is not None and r.kind == "oversized"
+    r = check_roll(True, 2.0, 0.0, (2,), b)
+    assert r is not None and r.kind == "out_of_range"
+    r = check_roll(False, 0.0, 0.0, (2,), b)
+    assert r is not None and r.kind == "invalid"
+    r = check_frame("state", "map", "boom_cylinder")
+    assert r is not None and r.kind == "frame_id" and "'map'" in str(r)
+    ms = 1_000_000
+    assert check_stamp("state", 10 * ms, 12 * ms, 0.005, 0.005) is None
+    r = check_stamp("state", 1 * ms, 12 * ms, 0.005, 0.005)
+    assert r is not None and r.kind == "stale_stamp"
+    r = check_stamp("state", 30 * ms, 12 * ms, 0.005, 0.005)
+    assert r is not None and r.kind == "future_stamp"
+
+
+def test_freshness_backward_jump_and_hold_state() -> None:
+    from boom_arc_controller.guard import BackwardJump, Freshness, HoldState
+
+    ms = 1_000_000
+    f = Freshness(0.005)
+    f.start(0)
+    assert not f.stale(5 * ms) and f.stale(6 * ms)  # never heard: stale one timeout after start
+    f.mark(10 * ms)
+    assert not f.stale(15 * ms) and f.stale(15 * ms + 1)
+    f.reset(100 * ms)
+    assert f.last_ns is None and not f.stale(101 * ms)
+    j = BackwardJump(0.0)
+    assert not any(j.check(t) for t in (0, 1, 1, 2))
+    assert j.check(1) and j.count == 1
+    assert not j.check(2)
+    h = HoldState()
+    assert h.hold("x") and not h.hold("y") and h.reason == "y"
+    assert h.run() and not h.run() and (h.holds, h.reengages) == (1, 1)

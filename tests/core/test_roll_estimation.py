@@ -1,4 +1,5 @@
-"""Tests of boom_sensors.roll_estimation (paper eq. 1 and its N-sensor least-squares form)."""
+"""Tests of boom_sensors.roll_estimation (paper eq. 1 and its N-sensor least-squares form) and
+boom_sensors.sensor_health (per-sensor fault classes, bounded hold)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,18 @@ from hypothesis import strategies as st
 from boom_arc_controller.numeric import SCALAR_OPS
 from boom_plant_sim.sensors import SensorLayout, boom_distances
 from boom_sensors.roll_estimation import RollEstimate, roll_from_heights, roll_from_two_heights
+from boom_sensors.sensor_health import (
+    INVALID,
+    NO_COMMUNICATION,
+    NO_READING,
+    OK,
+    OUT_OF_RANGE,
+    SPIKE,
+    STUCK,
+    HealthConfig,
+    HealthEstimator,
+    RawReading,
+)
 
 DEG = math.pi / 180.0
 
@@ -198,3 +211,170 @@ def test_estimate_from_simulated_distances_recovers_relative_roll(
     est = roll_from_heights([left, right], [d_left, d_right])
     assert abs(est.roll_rad - expected) <= 1e-12
     assert est.n_used == 2
+
+
+# ------------------------------------------------------------------ sensor health (sensor_health)
+
+POS2 = (13.0, -13.0)
+MS = 1_000_000  # ns
+
+
+def rd(h: float, t_ns: int = 0, lo: float = 0.05, hi: float = 12.0, frame: bool = True
+       ) -> RawReading:
+    return RawReading(h, lo, hi, frame, t_ns)
+
+
+def test_health_two_good_sensors_give_paper_eq1() -> None:
+    est = HealthEstimator(2)
+    s = est.step(0, [rd(0.7), rd(0.5)], POS2)
+    assert s.valid and s.state == "fresh" and s.sensor_status == (OK, OK)
+    assert s.roll_rad == pytest.approx(roll_from_two_heights(0.7, 0.5, 26.0), abs=1e-15)
+    assert s.sensor_used == (True, True) and s.held_for_s == 0.0
+
+
+@pytest.mark.parametrize(("reading", "status"), [
+    (rd(math.nan), NO_READING), (rd(math.inf), NO_READING), (rd(-math.inf), OUT_OF_RANGE),
+    (rd(-0.2), OUT_OF_RANGE), (rd(0.01), OUT_OF_RANGE), (rd(13.0), OUT_OF_RANGE),
+    (rd(4.5), OUT_OF_RANGE),  # within the laser's range, above max_height_m
+    (rd(0.5, frame=False), INVALID), (rd(0.5, lo=math.nan), INVALID),
+    (rd(0.5, lo=2.0, hi=1.0), INVALID),
+])
+def test_health_classes_of_one_bad_reading(reading: RawReading, status: int) -> None:
+    est = HealthEstimator(2)
+    est.step(0, [rd(0.5), rd(0.5)], POS2)
+    s = est.step(MS // 2, [reading, rd(0.5)], POS2)
+    assert s.sensor_status == (status, OK)
+    assert s.valid and s.state == "held" and s.held_for_s == pytest.approx(5e-4)
+    assert s.sensor_used == (False, False) and s.roll_rate_rad_s == 0.0
+    assert est.tracks[0].counts[status] == 1
+
+
+def test_health_stamp_checks_use_the_node_clock() -> None:
+    est = HealthEstimator(2)
+    t = 10_000 * MS
+    ok = est.step(t, [rd(0.5, t), rd(0.5, t)], POS2, clock_ns=t - 19 * MS)
+    assert ok.sensor_status == (OK, OK)  # 19 ms ahead: within 20 ms
+    t2 = t + MS
+    ahead = est.step(t2, [rd(0.5, t2), rd(0.5, t2)], POS2, clock_ns=t2 - 21 * MS)
+    assert ahead.sensor_status == (INVALID, INVALID)
+    t3 = t + 2 * MS
+    old = est.step(t3, [rd(0.5, t3), rd(0.5, t3)], POS2, clock_ns=t3 + 201 * MS)
+    assert old.sensor_status == (INVALID, INVALID)
+    t4 = t + 3 * MS
+    assert est.step(t4, [rd(0.5, t4), rd(0.5, t4)], POS2, clock_ns=0).sensor_status == (OK, OK)
+
+
+def test_health_hold_is_bounded_by_hold_max_s() -> None:
+    est = HealthEstimator(2, HealthConfig(hold_max_s=0.2, stuck_time_s=0.0))  # noise-free
+    assert not est.step(0, [rd(math.nan), rd(0.5)], POS2).valid  # no good roll yet
+    good = est.step(MS, [rd(0.6), rd(0.5)], POS2)
+    samples = [est.step(MS + k * MS // 2, [rd(math.nan), rd(0.5)], POS2) for k in range(1, 402)]
+    assert all(s.valid and s.roll_rad == good.roll_rad for s in samples[:400])
+    assert samples[399].held_for_s == pytest.approx(0.2)
+    assert not samples[400].valid and samples[400].state == "invalid"
+    back = est.step(MS + 402 * MS // 2, [rd(0.6), rd(0.5)], POS2)
+    assert back.valid and back.held_for_s == 0.0
+    assert est.held == 400 and est.invalid == 2
+
+
+def test_health_timeout_reuses_the_last_reading_then_no_communication() -> None:
+    est = HealthEstimator(2, HealthConfig(sensor_timeout_s=0.01))
+    est.step(0, [rd(0.6), rd(0.5)], POS2)
+    within = est.step(10 * MS, [None, rd(0.5)], POS2)
+    assert within.sensor_status == (OK, OK) and within.state == "fresh"
+    assert within.roll_rad == pytest.approx(roll_from_two_heights(0.6, 0.5, 26.0))
+    beyond = est.step(10 * MS + MS // 2, [None, rd(0.5)], POS2)
+    assert beyond.sensor_status == (NO_COMMUNICATION, OK) and beyond.state == "held"
+    never = HealthEstimator(2).step(0, [None, rd(0.5)], POS2)
+    assert never.sensor_status == (NO_COMMUNICATION, OK) and not never.valid
+
+
+def test_health_spike_is_a_jump_faster_than_physics() -> None:
+    cfg = HealthConfig()
+    est = HealthEstimator(2, cfg)
+    est.step(0, [rd(0.5), rd(0.5)], POS2)
+    # allowed per 0.5 ms at y = 13 m: (13 * 1 + 1) * 5e-4 + 8 sqrt(2) 0.5e-3 + 1e-4 = 12.8 mm
+    allowed = (13.0 + 1.0) * 5e-4 + 8.0 * math.sqrt(2.0) * 0.5e-3 + 1e-4
+    ok = est.step(MS // 2, [rd(0.5 + allowed - 1e-4), rd(0.5)], POS2)
+    assert ok.sensor_status == (OK, OK)
+    spike = est.step(MS, [rd(0.5 + allowed - 1e-4 + 0.1), rd(0.5)], POS2)
+    assert spike.sensor_status == (SPIKE, OK) and spike.state == "held"
+    # a new level that persists is accepted once it is physically reachable (~7 ms for 0.1 m)
+    t = MS
+    status = SPIKE
+    while status == SPIKE:
+        t += MS // 2
+        status = est.step(t, [rd(0.5 + allowed + 0.1), rd(0.5)], POS2).sensor_status[0]
+    assert status == OK and (t - MS) * 1e-9 == pytest.approx(0.0065, abs=1e-3)
+
+
+def test_health_stuck_after_stuck_time_s_and_off_at_zero() -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.1))
+    rng = random.Random(4)
+    statuses = []
+    for k in range(400):
+        noisy = round((0.5 + rng.gauss(0.0, 0.5e-3)) / 1e-4) * 1e-4
+        statuses.append(est.step(k * MS // 2, [rd(0.5), rd(noisy)], POS2).sensor_status)
+    first = next(k for k, s in enumerate(statuses) if s[0] == STUCK)
+    assert first == 201  # 0.1005 s after the value first appeared
+    assert all(s[1] == OK for s in statuses)  # the noisy, level one never is
+    off = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    assert all(off.step(k * MS, [rd(0.5), rd(0.5)], POS2).sensor_status == (OK, OK)
+               for k in range(1000))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), height=st.floats(0.2, 3.0))
+def test_health_simulated_noise_of_a_level_boom_never_trips_stuck_or_spike(
+    seed: int, height: float
+) -> None:
+    """The simulated laser (σ 0.5 mm, 0.1 mm steps) over flat ground, 2 s at 2 kHz."""
+    rng = random.Random(seed)
+    est = HealthEstimator(2)
+    for k in range(4000):
+        hs = [round((height + rng.gauss(0.0, 0.5e-3)) / 1e-4) * 1e-4 for _ in range(2)]
+        s = est.step(k * MS // 2, [rd(h) for h in hs], POS2)
+        assert s.sensor_status == (OK, OK), k
+
+
+def test_health_three_sensors_outlier_by_residual_and_fewer_used() -> None:
+    pos = (13.0, 0.0, -13.0)
+    est = HealthEstimator(3, HealthConfig(max_roll_rate_rad_s=100.0))  # only the residual test
+    est.step(0, [rd(0.5), rd(0.5), rd(0.5)], pos)
+    # the centre 0.2 m off (residuals 0.13 / 0.07 m > 0.05 m): the one that jumped is dropped
+    s = est.step(MS, [rd(0.5), rd(0.7), rd(0.5)], pos)
+    assert s.sensor_status == (OK, SPIKE, OK) and s.n_used == 2 and s.roll_rad == 0.0
+    s2 = est.step(2 * MS, [rd(0.9), rd(0.5), rd(0.5)], pos)  # the left end 0.4 m off
+    assert s2.sensor_status == (SPIKE, OK, OK) and s2.roll_rad == pytest.approx(0.0, abs=1e-15)
+    s3 = est.step(3 * MS, [rd(0.5), rd(math.nan), rd(0.63)], pos)  # two left: no residual test
+    assert s3.sensor_status == (OK, NO_READING, OK) and s3.valid and s3.n_used == 2
+    assert s3.roll_rad == pytest.approx(math.atan(-0.13 / 26.0))
+
+
+def test_health_four_sensors_slow_bias_is_rejected_by_residual() -> None:
+    pos = (13.0, 4.0, -4.0, -13.0)
+    est = HealthEstimator(4)
+    for k in range(200):  # the second sensor drifts 1 mm per period: no spike, but a bias
+        s = est.step(k * MS // 2, [rd(0.5), rd(0.5 + 1e-3 * k), rd(0.5), rd(0.5)], pos)
+    assert s.sensor_status == (OK, SPIKE, OK, OK) and s.roll_rad == pytest.approx(0.0, abs=1e-15)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.one_of(st.none(), st.floats(allow_nan=True, allow_infinity=True)),
+                          st.floats(allow_nan=True, allow_infinity=True), st.booleans()),
+                min_size=1, max_size=40))
+def test_health_any_input_gives_finite_output(
+    seq: list[tuple[float | None, float, bool]]
+) -> None:
+    est = HealthEstimator(2)
+    for k, (a, b, frame) in enumerate(seq):
+        left = None if a is None else rd(a, frame=frame)
+        s = est.step(k * MS // 2, [left, rd(b)], POS2)
+        assert math.isfinite(s.roll_rad) and math.isfinite(s.roll_rate_rad_s)
+        assert all(math.isfinite(h) for h in s.heights_m) and math.isfinite(s.held_for_s)
+        assert s.valid <= (s.state != "invalid")
+
+
+def test_health_needs_two_sensors() -> None:
+    with pytest.raises(ValueError, match="at least 2 sensors"):
+        HealthEstimator(1)

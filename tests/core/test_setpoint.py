@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -158,3 +159,21 @@ def test_setpoint_config_accepts_the_range_ends() -> None:
     SetpointConfig(filter_time_constant_s=1e-3)
     SetpointConfig(filter_time_constant_s=1.0)
     SetpointConfig(stroke_limit_m=0.1)
+
+
+@pytest.mark.parametrize("y0", [-0.05, 0.0, 0.03])
+def test_reinitialise_starts_at_the_cylinder_and_converges_smoothly(y0: float) -> None:
+    g = SetpointGenerator(0.0005, SCALAR_OPS)
+    for _ in range(200):
+        g.step(0.02, 0.0)  # some history
+    g.reinitialise(y0, model_at_rest=True)
+    first = g.step(0.0, y0)
+    assert first.position_m == pytest.approx(y0, abs=1e-12)
+    assert abs(first.velocity_m_s) < 1e-9 and abs(first.acceleration_m_s2) < 1e-6
+    # roll to target 0 with the cylinder at y0: d̂ = -G_m(0) y0 pushes y_d smoothly towards 0?
+    # no: β = 0 while the model says y0 causes G_m y0, so the target is y0 - y0 = 0 only when
+    # the cylinder follows; here the stroke is held at y0, so y_d settles at -d̂/G_m(0) = y0
+    pos = [first.position_m] + [g.step(0.0, y0).position_m for _ in range(4000)]
+    steps = [abs(b - a) for a, b in itertools.pairwise(pos)]
+    assert max(steps) < 2e-5  # m per period: no jump (20 µm at 2 kHz is 4 cm/s)
+    assert all(math.isfinite(p) for p in pos)

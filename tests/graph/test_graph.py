@@ -20,7 +20,7 @@ from domains import domain_ids
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
-_domains = domain_ids(0)
+_domains = domain_ids(0, 20)
 
 
 def _graph(controller: str = "arc", duration_s: float = 2.0) -> Graph:

@@ -16,14 +16,29 @@ NODES = {
     "controller": "boom_arc_controller.controller_node",
     "valve_driver": "boom_arc_controller.valve_driver",
     "plant_sim": "boom_plant_sim.plant_sim_node",
+    "rerun_view": "boom_tools.live_view",
+    "height_sensor": "boom_sensors.height_sensor_node",
+    "cylinder_sensor": "boom_sensors.cylinder_sensor_node",
+    "recorder": "boom_tools.recorder",
+    "replay": "boom_tools.replay",
 }
+# Not on /clock: the time source itself, and the live view (a /clock subscription would add a
+# 2 kHz callback to the control executor; it stamps its samples with the messages' stamps).
+# The hardware drivers stamp with the computer's clock: they are the sensors.
+# replay is a time source (it publishes the bag's /clock).
+WALL_CLOCK_NODES = {"plant_sim", "replay", "rerun_view", "height_sensor", "cylinder_sensor"}
 # one line per file that shows the unit and range comment is written
 COMMENTED_LINE = {
-    "roll_estimator": "left_position_m: 13.0  # [m], in [-50, 50]",
+    "roll_estimator": "sensor_positions_m: [13.0, -13.0]  # [m], each in [-50, 50]",
     "valve_driver": "max_voltage_v: 10.0  # [V], in (0, 10]",
     "setpoint": "stroke_limit_m: 0.095  # [m], in [0.001, 0.1]",
     "controller": "arc.k1: 50.0  # [1/s], in (0, 10000]",
     "plant_sim": "lockstep_timeout_s: 1.0  # [s], in [0.001, 60]",
+    "rerun_view": "rate_hz: 50.0  # [Hz], in [0.01, 1000]",
+    "height_sensor": "sim_distance_m: 1.0  # [m], in [0, 100]",
+    "cylinder_sensor": "sim_position_m: 0.0  # [m], in [-0.1, 0.1]",
+    "recorder": "max_bag_size_mb: 0.0  # [MiB], in [0, 1000000], read-only",
+    "replay": "rate: 1.0  # in (0, 1000], read-only",
 }
 
 
@@ -34,8 +49,7 @@ def test_config_file_matches_schema(node: str) -> None:
     data = yaml.safe_load(text)
     assert list(data) == [node]
     params = data[node]["ros__parameters"]
-    # every node but the time source follows /clock
-    assert params.pop("use_sim_time", False) is (node != "plant_sim")
+    assert params.pop("use_sim_time", False) is (node not in WALL_CLOCK_NODES)
     assert list(params) == list(schema.names())
     assert schema.validate(params) == []
     assert COMMENTED_LINE[node] in text

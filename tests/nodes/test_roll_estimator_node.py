@@ -1,4 +1,4 @@
-"""roll_estimator node: pure pairing/hold logic, parameters, and end to end over topics.
+"""roll_estimator node: parameters, sensor health and hold end to end over topics.
 
 No launch: an own rclpy.Context per test, discovery limited to the process
 (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF), bounded spins.
@@ -20,19 +20,14 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
-from boom_sensors.roll_estimator_node import (
-    QOS,
-    SCHEMA,
-    Reading,
-    RollEstimatorNode,
-    RollTracker,
-    main,
-    reading_valid,
-)
+from boom_sensors.roll_estimation import Reading, RollTracker, reading_valid
+from boom_sensors.roll_estimator_node import QOS, SCHEMA, RollEstimatorNode, main
 from boom_sensors.ros_params import ParameterError
+from boom_sensors.stamp_pairing import LiveSlotPairer
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config" / "roll_estimator.yaml"
@@ -163,12 +158,20 @@ def test_node_starts_with_the_real_config_file(ctx: Context) -> None:
 @pytest.mark.parametrize(
     ("values", "words"),
     [
-        ({"left_position_m": math.nan}, "roll_estimator.left_position_m = nan: must be"),
-        ({"left_position_m": -13.0, "right_position_m": 13.0},
-         "left_position_m must be greater than right_position_m"),
-        ({"right_position_m": "left"}, "roll_estimator.right_position_m = 'left'"),
+        ({"sensor_positions_m": [math.nan, -13.0]},
+         "roll_estimator.sensor_positions_m = (nan, -13.0): must be"),
+        ({"sensor_positions_m": [13.0]}, "1 positions for 2 sensor_names"),
+        ({"sensor_positions_m": [13.0, 13.0]}, "two sensors share a position"),
+        ({"sensor_names": "left,left"}, "names must differ"),
+        ({"sensor_names": "left,Right"}, "'Right' is not a sensor name"),
+        ({"sensor_names": ",".join(f"s{i}" for i in range(17)),
+          "sensor_positions_m": [float(i) for i in range(17)]}, "17 sensors; allowed: 2 to 16"),
+        ({"sensor_topic_prefix": "/boom/height//"}, "sensor_topic_prefix = '/boom/height//'"),
         ({"output_topic": "/boom/roll/"}, "output_topic = '/boom/roll/': not a valid topic"),
         ({"diagnostics_every_pairs": 0}, "diagnostics_every_pairs = 0"),
+        ({"hold_max_s": -0.1}, "roll_estimator.hold_max_s = -0.1: must be"),
+        ({"min_height_m": 5.0}, "min_height_m must be less than max_height_m"),
+        ({"max_roll_rate_rad_s": 0.0}, "max_roll_rate_rad_s = 0.0: must be"),
     ],
 )
 def test_invalid_params_file_refuses_to_construct(
@@ -184,20 +187,21 @@ def test_main_exits_2_with_one_line(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    args = ["roll_estimator", *params_file(tmp_path, left_position_m=-20.0)]
+    args = ["roll_estimator", *params_file(tmp_path, sensor_positions_m=[13.0])]
     assert main(args) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert line.startswith("roll_estimator: invalid parameters: roll_estimator: left_position_m")
+    assert line.startswith(
+        "roll_estimator: invalid parameters: roll_estimator: sensor_positions_m = [13.0]")
 
 
 def test_positions_set_at_run_time(harness: Harness) -> None:
     node = harness.node
-    (bad,) = node.set_parameters([Parameter("left_position_m", value=-20.0)])
-    assert not bad.successful and "left_position_m" in bad.reason
-    assert node.get_parameter("left_position_m").value == 13.0
-    ok = node.set_parameters_atomically(
-        [Parameter("left_position_m", value=10.0), Parameter("right_position_m", value=-10.0)]
-    )
+    (bad,) = node.set_parameters([Parameter("sensor_positions_m", value=[-20.0])])
+    assert not bad.successful and "sensor_positions_m" in bad.reason
+    assert list(node.get_parameter("sensor_positions_m").value) == [13.0, -13.0]
+    (ro,) = node.set_parameters([Parameter("sensor_names", value="a,b")])
+    assert not ro.successful and "read-only" in ro.reason
+    (ok,) = node.set_parameters([Parameter("sensor_positions_m", value=[10.0, -10.0])])
     assert ok.successful
     harness.send(Time(sec=1), 0.7, 0.5)
     (est,) = harness.wait_rolls(1)
@@ -220,44 +224,201 @@ def test_pair_gives_roll_with_the_readings_stamp(harness: Harness) -> None:
     assert list(est.sensor_positions_m) == [13.0, -13.0]
     assert est.roll_rate_rad_s == 0.0
 
-    harness.send(Time(sec=5, nanosec=1_000_000), 0.5, 0.7, right_first=True)
+    # 0.1 s later (a 0.2 m swap within 0.5 ms would be a SPIKE: faster than any boom rolls)
+    harness.send(Time(sec=5, nanosec=100_500_000), 0.5, 0.7, right_first=True)
     est2 = harness.wait_rolls(2)[1]
     assert est2.roll_rad == pytest.approx(-est.roll_rad, abs=1e-15)
-    assert est2.roll_rate_rad_s == pytest.approx(-2 * est.roll_rad / 5e-4, rel=1e-12)
+    assert est2.roll_rate_rad_s == pytest.approx(-2 * est.roll_rad / 0.1, rel=1e-12)
 
 
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, 20.0, 0.0])
-def test_invalid_reading_holds_the_last_good_roll(harness: Harness, bad: float) -> None:
+NO_READING, OUT_OF_RANGE, INVALID, NO_COMMUNICATION = 2, 3, 6, 1  # RollEstimate.SENSOR_*
+
+
+@pytest.mark.parametrize(("bad", "status"), [
+    (math.nan, NO_READING), (math.inf, NO_READING), (-math.inf, OUT_OF_RANGE),
+    (20.0, OUT_OF_RANGE), (0.0, OUT_OF_RANGE), (-0.3, OUT_OF_RANGE), (5.0, OUT_OF_RANGE),
+])
+def test_bad_reading_holds_the_last_good_roll_then_invalid(
+    harness: Harness, bad: float, status: int
+) -> None:
+    """5 m is inside the laser's range but above max_height_m (4 m): absurd for a boom."""
     harness.send(Time(sec=1), 0.7, 0.5)
-    harness.send(Time(sec=2), 0.6, bad)
-    first, second = harness.wait_rolls(2)
-    assert not second.valid
-    assert list(second.sensor_valid) == [True, False]
-    assert second.roll_rad == first.roll_rad
-    assert second.roll_rate_rad_s == 0.0
-    assert all(math.isfinite(x) for x in second.heights_m)
-    assert second.header.stamp == Time(sec=2)
+    harness.send(Time(sec=1, nanosec=500_000), 0.7, bad)
+    harness.send(Time(sec=1, nanosec=300_000_000), 0.7, bad)  # 0.3 s > hold_max_s 0.2 s
+    first, held, late = harness.wait_rolls(3)
+    assert held.valid and held.held_for_s == pytest.approx(5e-4)
+    assert list(held.sensor_valid) == [False, False]  # no roll from one sensor
+    assert list(held.sensor_status) == [0, status]
+    assert held.roll_rad == first.roll_rad and held.roll_rate_rad_s == 0.0
+    assert all(math.isfinite(x) for x in held.heights_m)
+    assert not late.valid and late.held_for_s == pytest.approx(0.3)
+    assert late.roll_rad == first.roll_rad
 
 
-def test_unmatched_reading_is_dropped_and_diagnostics_counted(ctx: Context) -> None:
-    h = Harness(ctx, parameter_overrides=[Parameter("diagnostics_every_pairs", value=3)])
+def test_wrong_frame_id_is_invalid(harness: Harness) -> None:
+    harness.send(Time(sec=1), 0.7, 0.5)
+    r = Range(min_range=MIN_RANGE, max_range=MAX_RANGE, range=0.6)
+    r.header.stamp, r.header.frame_id = Time(sec=1, nanosec=500_000), "boom_height_right"
+    harness.left.publish(r)  # the right sensor's frame on the left topic
+    r2 = Range(min_range=MIN_RANGE, max_range=MAX_RANGE, range=0.5)
+    r2.header.stamp, r2.header.frame_id = r.header.stamp, "boom_height_right"
+    harness.right.publish(r2)
+    est = harness.wait_rolls(2)[1]
+    assert list(est.sensor_status) == [INVALID, 0] and est.held_for_s > 0.0
+
+
+def test_malformed_range_limits_are_invalid(harness: Harness) -> None:
+    harness.send(Time(sec=1), 0.7, 0.5)
+    for lo, hi in ((math.nan, 12.0), (5.0, 1.0)):
+        r = Range(min_range=lo, max_range=hi, range=0.6)
+        r.header.frame_id = "boom_height_left"
+        r.header.stamp = Time(sec=1, nanosec=500_000 * (len(harness.rolls) + 1))
+        harness.left.publish(r)
+        harness.right.publish(Range(header=r.header, min_range=MIN_RANGE, max_range=MAX_RANGE,
+                                    range=0.5))
+    rolls = harness.wait_rolls(3)
+    assert [e.sensor_status[0] for e in rolls[1:]] == [INVALID, INVALID]
+
+
+def test_stamps_in_the_future_or_too_old_are_invalid(harness: Harness) -> None:
+    """The node runs on sim time (config): /clock at 10 s; tolerance +0.02 s, age 0.2 s."""
+    clock_pub = harness.io.create_publisher(Clock, "/clock", 10)
+    node = harness.node
+
+    def clock_at_10_s() -> bool:
+        clock_pub.publish(Clock(clock=Time(sec=10)))  # until discovery has linked it
+        return bool(node.get_clock().now().nanoseconds == 10_000_000_000)
+
+    assert spin_until(harness.executor, clock_at_10_s)
+    harness.send(Time(sec=9, nanosec=500_000_000), 0.7, 0.5)  # 0.5 s old
+    harness.send(Time(sec=10), 0.7, 0.5)
+    harness.send(Time(sec=10, nanosec=10_000_000), 0.7, 0.5)  # 10 ms ahead: tolerated
+    harness.send(Time(sec=10, nanosec=500_000_000), 0.7, 0.5)  # 0.5 s ahead
+    rolls = harness.wait_rolls(4)
+    assert [list(r.sensor_status) for r in rolls] == [
+        [INVALID, INVALID], [0, 0], [0, 0], [INVALID, INVALID]]
+    assert [r.valid for r in rolls] == [False, True, True, False]  # no good roll yet; 0.49 s
+
+
+def test_diagnostics_one_status_per_sensor_and_the_estimate(ctx: Context) -> None:
+    h = Harness(ctx, cli_args=["--ros-args", "--params-file", str(CONFIG)],
+                parameter_overrides=[Parameter("diagnostics_every_pairs", value=3)])
     try:
         h.left.publish(Range(min_range=MIN_RANGE, max_range=MAX_RANGE, range=0.5))  # stamp 0
         h.send(Time(sec=1), 0.6, 0.5)
-        h.send(Time(sec=2), math.nan, 0.5)
-        h.send(Time(sec=3), 0.6, 0.5)
+        h.send(Time(sec=1, nanosec=500_000), math.nan, 0.5)
+        h.send(Time(sec=1, nanosec=1_000_000), 0.6, 0.5)
         rolls = h.wait_rolls(3)
-        assert [r.header.stamp.sec for r in rolls] == [1, 2, 3]
-        assert [r.valid for r in rolls] == [True, False, True]
-        assert spin_until(h.executor, lambda: len(h.diags) >= 1)
-        (status,) = h.diags[0].status
-        values = {kv.key: kv.value for kv in status.values}
-        assert values["pairs"] == "3" and values["pairs_invalid"] == "1"
-        assert values["left_invalid"] == "1" and values["unpaired_dropped"] == "1"
-        assert status.level == b"\x01"
-        assert h.diags[0].header.stamp == Time(sec=3)
+        assert [r.valid for r in rolls] == [True, True, True]
+        assert [r.held_for_s for r in rolls] == [0.0, 5e-4, 0.0]
+        # reports: at the start, on each change (held, fresh again) and every 3 periods
+        assert spin_until(h.executor, lambda: len(h.diags) >= 3)
+        names = [s.name for s in h.diags[1].status]
+        assert names == ["roll_estimator: height sensor left", "roll_estimator: height sensor "
+                         "right", "roll_estimator: roll estimate"]
+        left, right, est = h.diags[1].status
+        assert (left.level, left.message) == (b"\x02", "NO_READING for 0.0000 s")
+        assert (est.level, est.message) == (b"\x01", "held for 0.0005 s (hold_max_s 0.2 s)")
+        assert right.level == b"\x00" and right.message == "OK"
+        left, right, est = h.diags[-1].status
+        values = {kv.key: kv.value for kv in left.values}
+        assert values["no_reading"] == "1" and values["ok"] == "2"
+        assert left.level == b"\x01" and left.message == "OK; 1 faulty periods in the last 3"
+        ev = {kv.key: kv.value for kv in est.values}
+        assert ev["periods"] == "3" and ev["periods_held"] == "1" and ev["unpaired_dropped"] == "1"
+        assert est.level == b"\x00" and est.message == "fresh, 2 of 2 sensors used"
+        assert h.diags[-1].header.stamp == Time(sec=1, nanosec=1_000_000)
     finally:
         h.close()
+
+
+def test_silent_sensor_completes_the_period_without_it(ctx: Context) -> None:
+    """A period waits at most pairing_timeout_s (wall) for a sensor that stopped publishing."""
+    h = Harness(ctx, cli_args=["--ros-args", "--params-file", str(CONFIG)],
+                parameter_overrides=[Parameter("pairing_timeout_s", value=0.05)])
+    try:
+        h.send(Time(sec=1), 0.6, 0.5)
+        r = Range(min_range=MIN_RANGE, max_range=MAX_RANGE, range=0.5)
+        r.header.frame_id = "boom_height_right"
+        # 0.5 ms, 1 ms (within sensor_timeout_s), 15 ms (beyond)
+        for n, k in enumerate((1, 2, 30), start=2):
+            r.header.stamp = Time(sec=1, nanosec=500_000 * k)
+            h.right.publish(r)
+            h.wait_rolls(n)
+        first, keep, keep2, silent = h.rolls
+        assert keep2.valid and list(keep2.sensor_status) == [0, 0]
+        assert list(keep.sensor_status) == [0, 0] and keep.valid and keep.held_for_s == 0.0
+        assert keep.roll_rad == first.roll_rad  # the left sensor's last reading reused
+        assert list(silent.sensor_status) == [NO_COMMUNICATION, 0]
+        assert silent.valid and silent.held_for_s == pytest.approx(0.014)
+        assert not h.node.pairer.live[0] and h.node.pairer.partial == 3
+        h.send(Time(sec=1, nanosec=20_000_000), 0.6, 0.5)  # back: live again, fresh
+        assert h.wait_rolls(5)[4].held_for_s == 0.0 and h.node.pairer.live[0]
+    finally:
+        h.close()
+
+
+def test_three_sensors_use_the_remaining_two(ctx: Context) -> None:
+    h = Harness(ctx, cli_args=["--ros-args", "--params-file", str(CONFIG)],
+                parameter_overrides=[
+                    Parameter("sensor_names", value="left,centre,right"),
+                    Parameter("sensor_positions_m", value=[13.0, 0.0, -13.0])])
+    centre = h.io.create_publisher(Range, "/boom/height/centre", QOS)
+    try:
+        assert spin_until(h.executor, lambda: centre.get_subscription_count() >= 1)
+
+        def send(t: Time, hl: float, hc: float, hr: float) -> None:
+            for pub, hh, f in ((h.left, hl, "left"), (centre, hc, "centre"),
+                               (h.right, hr, "right")):
+                m = Range(min_range=MIN_RANGE, max_range=MAX_RANGE, range=hh)
+                m.header.stamp, m.header.frame_id = t, f"boom_height_{f}"
+                pub.publish(m)
+
+        send(Time(sec=1), 0.7, 0.6, 0.5)
+        send(Time(sec=1, nanosec=500_000), 0.7, math.nan, 0.5)
+        send(Time(sec=1, nanosec=1_000_000), 0.7, 0.6, 0.9)  # a 0.4 m jump: SPIKE
+        a, b, c = h.wait_rolls(3)
+        assert a.valid and list(a.sensor_valid) == [True, True, True]
+        assert a.roll_rad == pytest.approx(math.atan((f32(0.7) - f32(0.5)) / SPACING))
+        assert b.valid and b.held_for_s == 0.0 and list(b.sensor_status) == [0, NO_READING, 0]
+        assert b.roll_rad == pytest.approx(a.roll_rad)
+        assert c.valid and list(c.sensor_status) == [0, 0, 5] and list(c.sensor_valid) == [
+            True, True, False]
+        assert c.roll_rad == pytest.approx(math.atan((f32(0.7) - f32(0.6)) / 13.0))
+    finally:
+        h.close()
+
+
+def test_live_slot_pairer_without_ros() -> None:
+    """Stamp order, partial periods, late messages, start-up; clock injected."""
+    now = [0.0]
+    out: list[tuple[int, list[Any]]] = []
+
+    class M:
+        def __init__(self, ns: int) -> None:
+            self.header = type("H", (), {"stamp": type("S", (), {"sec": 0, "nanosec": ns})()})()
+
+    p = LiveSlotPairer(2, lambda k, m: out.append((k, m)), timeout_s=0.1,
+                       clock=lambda: now[0])
+    p.put(1, M(1))
+    now[0] = 5.0
+    p.check_timeout()
+    assert out == []  # start-up: every sensor must report once
+    p.put(0, M(1))
+    assert [k for k, _ in out] == [1] and p.started
+    p.put(1, M(2))
+    now[0] = 5.2
+    p.check_timeout()
+    assert [k for k, _ in out] == [1, 2] and out[1][1][0] is None and not p.live[0]
+    p.put(1, M(3))
+    assert [k for k, _ in out] == [1, 2, 3]  # without waiting for the silent one
+    p.put(0, M(3))  # late for a completed period: live again, not used
+    assert p.late == 1 and p.live[0]
+    p.put(1, M(4))
+    p.put(0, M(5))  # left skipped 4: per-topic order, so period 4 completes without it
+    assert [k for k, _ in out] == [1, 2, 3, 4]
+    p.put(1, M(5))
+    assert [k for k, _ in out] == [1, 2, 3, 4, 5] and p.partial == 3
 
 
 def test_repeated_period_republishes_the_cached_estimate(harness: Harness) -> None:
@@ -267,6 +428,6 @@ def test_repeated_period_republishes_the_cached_estimate(harness: Harness) -> No
     harness.send(Time(sec=1), 0.1, 0.9)  # same stamp again (other values: not recomputed)
     again = harness.wait_rolls(3)[1:]
     assert all(r == first for r in again)
-    assert harness.node.counters.pairs == 1 and harness.node.pairer.repeats == 2
+    assert harness.node.estimator.periods == 1 and harness.node.pairer.repeats == 2
     harness.send(Time(sec=2), 0.5, 0.7)
     assert harness.wait_rolls(4)[3].roll_rad < 0.0

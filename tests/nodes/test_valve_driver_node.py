@@ -73,7 +73,9 @@ def params_file(tmp_path: Path, **values: Any) -> list[str]:
     return ["--ros-args", "--params-file", str(path)]
 
 
-def spin_until(executor: SingleThreadedExecutor, cond: Callable[[], bool], n: int = 100) -> bool:
+def spin_until(executor: SingleThreadedExecutor, cond: Callable[[], bool], n: int = 2000) -> bool:
+    # bounded: the driver's 0.5 ms watchdog timer (wall clock without a params file) wakes
+    # the executor, so n spins last at least n x 0.5 ms
     for _ in range(n):
         if cond():
             return True
@@ -149,7 +151,11 @@ def test_node_starts_with_the_real_config_file(ctx: Context) -> None:
         ({"max_voltage_v": 20.0}, "valve_driver.max_voltage_v = 20.0: must be a finite number "
                                   "in (0, 10] [V]"),
         ({"max_voltage_v": 0}, "valve_driver.max_voltage_v = 0: must be"),
-        ({"backend": "can"}, "valve_driver.backend = 'can': must be one of 'loopback'"),
+        ({"backend": "spi"}, "valve_driver.backend = 'spi': must be one of 'loopback', 'can'"),
+        ({"deadline_s": 0.0005}, "valve_driver: deadline_s = 0.0005, watchdog_period_s = 0.0005: "
+                                 "deadline_s must be greater than watchdog_period_s"),
+        ({"soft_limit_m": 0.1}, "soft_limit_m must be less than end_stop_m"),
+        ({"can_id": 4096}, "valve_driver.can_id = 4096: must be an integer in [0, 2047]"),
         ({"start_enabled": "yes"}, "valve_driver.start_enabled = 'yes': must be true or false"),
     ],
 )
@@ -192,17 +198,17 @@ def test_run_time_limit_refused_then_applied(harness: Harness) -> None:
 
 
 def test_commands_are_limited_and_stamps_preserved(harness: Harness) -> None:
-    cases = [
-        (Time(sec=1, nanosec=500_000), 15.0, 10.0, True),
-        (Time(sec=1, nanosec=1_000_000), -15.0, -10.0, True),
-        (Time(sec=1, nanosec=1_500_000), 3.25, 3.25, False),
-        (Time(sec=1, nanosec=2_000_000), math.nan, 0.0, False),
-        (Time(sec=1, nanosec=2_500_000), math.inf, 0.0, False),
+    cases = [  # a non-finite command is not applied: 0 V, enabled false (the controller holds)
+        (Time(sec=1, nanosec=500_000), 15.0, 10.0, True, True),
+        (Time(sec=1, nanosec=1_000_000), -15.0, -10.0, True, True),
+        (Time(sec=1, nanosec=1_500_000), 3.25, 3.25, False, True),
+        (Time(sec=1, nanosec=2_000_000), math.nan, 0.0, False, False),
+        (Time(sec=1, nanosec=2_500_000), math.inf, 0.0, False, False),
     ]
-    for t, cmd, volts, sat in cases:
+    for t, cmd, volts, sat, applied in cases:
         a = harness.command(t, cmd)
         assert a.header.stamp == t
-        assert (a.voltage_v, a.saturated, a.enabled) == (volts, sat, True)
+        assert (a.voltage_v, a.saturated, a.enabled) == (volts, sat, applied)
     held = harness.command(Time(sec=2), 4.0, enabled=False)  # the command says: closed
     assert (held.voltage_v, held.enabled) == (0.0, False)
 
@@ -222,17 +228,40 @@ def test_disable_service_nulls_the_output(harness: Harness) -> None:
 
 
 def test_start_disabled_and_diagnostics(ctx: Context) -> None:
+    # wall clock here (no params file): a deadline the test's commands cannot miss
     h = Harness(ctx, parameter_overrides=[Parameter("start_enabled", value=False),
-                                          Parameter("diagnostics_every_commands", value=2)])
+                                          Parameter("diagnostics_every_commands", value=2),
+                                          Parameter("deadline_s", value=1.0)])
     try:
         assert h.command(Time(sec=1), 6.0).voltage_v == 0.0
-        h.command(Time(sec=2), math.nan)
+        # a mode change is reported at once: disabled (WARN)
         assert spin_until(h.executor, lambda: len(h.diags) >= 1)
         (status,) = h.diags[0].status
+        assert status.level == b"\x01" and "mode disabled" in status.message
+        assert h.diags[0].header.stamp == Time(sec=1)
+        h.command(Time(sec=2), math.nan)
+        h.command(Time(sec=3), 1.0)  # the second command since the first report
+        assert spin_until(h.executor, lambda: len(h.diags) >= 2)
+        (status,) = h.diags[-1].status
         values = {kv.key: kv.value for kv in status.values}
-        assert values == {"enabled": "False", "commands": "2", "saturated": "0",
-                          "non_finite": "1", "held_closed": "1"}
-        assert status.level == b"\x01" and "output disabled" in status.message
-        assert h.diags[0].header.stamp == Time(sec=2)
+        assert values == {"mode": "disabled", "lifecycle_state": "active", "enabled": "False",
+                          "override": "False", "monitor_only": "False",
+                          "watchdog_tripped": "False", "watchdog_trips": "0",
+                          "soft_limit_blocks": "0", "commands": "3", "saturated": "0",
+                          "non_finite": "0", "held_closed": "3"}
+        assert status.level == b"\x01" and h.diags[-1].header.stamp == Time(sec=3)
+    finally:
+        h.close()
+
+
+def test_non_finite_commands_are_an_error_on_diagnostics(ctx: Context) -> None:
+    h = Harness(ctx, parameter_overrides=[Parameter("diagnostics_every_commands", value=2)])
+    try:
+        h.command(Time(sec=1), math.nan)
+        assert spin_until(h.executor, lambda: len(h.diags) >= 1)
+        (status,) = h.diags[-1].status
+        assert status.level == b"\x02" and "mode fault" in status.message
+        values = {kv.key: kv.value for kv in status.values}
+        assert (values["non_finite"], values["mode"]) == ("1", "fault")
     finally:
         h.close()

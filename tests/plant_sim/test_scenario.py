@@ -699,3 +699,150 @@ def test_random_amplitudes_beyond_10_deg_are_always_rejected(
     prefix = "target.roll" if dof == "target" else f"platform.{dof}"
     assert f": {prefix}.amplitude_deg: " in message
     assert "out of range" in message
+
+
+# --------------------------------------------------------------------------- injected faults
+
+from boom_plant_sim.scenario import FAULT_KINDS, Fault  # noqa: E402
+
+FAULT_FILES = sorted((SCENARIOS / "faults").glob("*.yaml"))
+
+
+def _with_faults(*faults: dict[str, Any]) -> dict[str, Any]:
+    return {**_base(), "faults": list(faults)}
+
+
+@pytest.mark.parametrize("path", FAULT_FILES, ids=lambda p: p.stem)
+def test_fault_scenarios_load(path: Path) -> None:
+    s = load_scenario(path)
+    assert s.name == path.stem and s.description and len(s.faults) == 1
+    assert s.duration_s == 10.0 and s.plant_scales["bulk_modulus_scale"] == 1.4
+    assert s.faults[0].start_s == 5.0
+    assert "fault:" in s.describe()
+
+
+def test_every_fault_kind_has_a_scenario() -> None:
+    kinds = {load_scenario(p).faults[0].kind for p in FAULT_FILES}
+    assert kinds == set(FAULT_KINDS)
+
+
+def test_faults_parse_with_their_defaults() -> None:
+    s = _parse(_with_faults(
+        {"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 0.1},
+        {"kind": "stuck", "sensor": "right", "start_s": 2.0, "duration_s": 1.0},
+        {"kind": "stuck", "sensor": "right", "start_s": 4.0, "duration_s": 1.0, "value_m": 0.3},
+        {"kind": "spike", "sensor": "left", "start_s": 2.0, "duration_s": 1.0,
+         "amplitude_m": -0.2, "period_s": 0.1},
+        {"kind": "no_reading", "sensor": "left", "start_s": 6.0, "duration_s": 1.0},
+        {"kind": "stop_state", "sensor": "state", "start_s": 7.0, "duration_s": 0.5},
+    ))
+    assert s.faults == (
+        Fault("dropout", "left", 1.0, 0.1), Fault("stuck", "right", 2.0, 1.0),
+        Fault("stuck", "right", 4.0, 1.0, value_m=0.3),
+        Fault("spike", "left", 2.0, 1.0, amplitude_m=-0.2, period_s=0.1),
+        Fault("no_reading", "left", 6.0, 1.0), Fault("stop_state", "state", 7.0, 0.5),
+    )
+    assert _parse(_base()).faults == ()
+
+
+@pytest.mark.parametrize(
+    ("fault", "path", "phrase"),
+    [
+        ({"sensor": "left", "start_s": 1, "duration_s": 1}, "faults[0].kind", "is required"),
+        ({"kind": "glitch", "sensor": "left", "start_s": 1, "duration_s": 1}, "faults[0].kind",
+         "one of dropout, no_reading, stuck, spike, stop_state"),
+        ({"kind": "dropout", "sensor": "middle", "start_s": 1, "duration_s": 1},
+         "faults[0].sensor", "one of left, right"),
+        ({"kind": "stop_state", "sensor": "left", "start_s": 1, "duration_s": 1},
+         "faults[0].sensor", "one of state"),
+        ({"kind": "dropout", "start_s": 1, "duration_s": 1}, "faults[0].sensor", "is required"),
+        ({"kind": "dropout", "sensor": "left", "start_s": 10, "duration_s": 1},
+         "faults[0].start_s", "within the run"),
+        ({"kind": "dropout", "sensor": "left", "start_s": -1, "duration_s": 1},
+         "faults[0].start_s", "out of range"),
+        ({"kind": "dropout", "sensor": "left", "start_s": 9.5, "duration_s": 1},
+         "faults[0].duration_s", "must end within the run"),
+        ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 0},
+         "faults[0].duration_s", "out of range"),
+        ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": float("nan")},
+         "faults[0].duration_s", "not a finite number"),
+        ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 1, "value_m": 1},
+         "faults[0].value_m", "unknown key"),
+        ({"kind": "stuck", "sensor": "left", "start_s": 1, "duration_s": 1, "value_m": 1e3},
+         "faults[0].value_m", "out of range"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "period_s": 0.1},
+         "faults[0].amplitude_m", "is required"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0,
+          "period_s": 0.1}, "faults[0].amplitude_m", "0 is not a spike"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0.1,
+          "period_s": 1e-5}, "faults[0].period_s", "from the control period"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0.1,
+          "period_s": 0.1, "width_s": 0.1}, "faults[0].width_s", "shorter than period_s"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": True,
+          "period_s": 0.1}, "faults[0].amplitude_m", "expected a number, got boolean"),
+    ],
+)
+def test_fault_errors_name_the_key_path(fault: dict[str, Any], path: str, phrase: str) -> None:
+    message = _error(_with_faults(fault))
+    assert f": {path}: " in message, message
+    assert phrase in message, message
+
+
+def test_faults_must_be_a_bounded_list() -> None:
+    assert "faults: expected a list of faults, got mapping" in _error(
+        {**_base(), "faults": {"kind": "dropout"}})
+    many = [{"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 1}] * 1001
+    assert "faults: has 1001 entries; allowed: at most 1000" in _error(_with_faults(*many))
+
+
+def test_faults_act_on_the_rig_samples() -> None:
+    """Offline (boom-sim) and the plant node share SimulatedRig: check its samples directly."""
+    from boom_arc_controller.numeric import SCALAR_OPS
+    from boom_plant_sim.plant import PlantParams
+    from boom_plant_sim.rig import SimulatedRig
+    from boom_plant_sim.sensors import SensorLayout
+    from boom_plant_sim.simulate import input_signals
+
+    s = _parse({**_with_faults(
+        {"kind": "dropout", "sensor": "left", "start_s": 0.01, "duration_s": 0.005},
+        {"kind": "stuck", "sensor": "right", "start_s": 0.02, "duration_s": 0.005},
+        {"kind": "stuck", "sensor": "left", "start_s": 0.03, "duration_s": 0.005, "value_m": 2.5},
+        {"kind": "spike", "sensor": "right", "start_s": 0.04, "duration_s": 0.01,
+         "amplitude_m": 0.25, "period_s": 0.004, "width_s": 0.001},
+        {"kind": "no_reading", "sensor": "right", "start_s": 0.06, "duration_s": 0.002},
+        {"kind": "stop_state", "sensor": "state", "start_s": 0.07, "duration_s": 0.003},
+    ), "duration_s": 0.1})
+    sig = input_signals(s)
+    rig = SimulatedRig(SCALAR_OPS, sig, PlantParams.from_scales(s.plant_scales), s.sensors,
+                       [s.seed], SensorLayout())
+    clean_sig = input_signals(_parse({**_base(), "duration_s": 0.1}))
+    clean = SimulatedRig(SCALAR_OPS, clean_sig, PlantParams.from_scales(s.plant_scales),
+                         s.sensors, [s.seed], SensorLayout())
+    got, ref = [], []
+    for _ in range(200):
+        got.append(rig.measure())
+        ref.append(clean.measure())
+        rig.advance(0.0)
+        clean.advance(0.0)
+
+    def at(t: float) -> int:
+        return round(t / 5e-4)
+
+    # dropout: not sent, and no reading for the offline estimator
+    assert [g.left_sent for g in got[at(0.01):at(0.015)]] == [False] * 10
+    assert all(g.left_sent for g in got[:at(0.01)]) and got[at(0.015)].left_sent
+    assert not got[at(0.012)].left_ok and math.isnan(got[at(0.012)].height_left_m)
+    # stuck without value: the last reading before the fault, repeated
+    frozen = {g.height_right_m for g in got[at(0.02):at(0.025)]}
+    assert frozen == {ref[at(0.02) - 1].height_right_m}
+    assert {g.height_left_m for g in got[at(0.03):at(0.035)]} == {2.5}
+    # spike train: +0.25 m for 2 periods every 8 periods, on top of the same noise
+    d = [g.height_right_m - r.height_right_m for g, r in zip(got, ref, strict=True)]
+    spikes = [k for k in range(at(0.04), at(0.05)) if abs(d[k] - 0.25) < 1e-12]
+    assert spikes == [80, 81, 88, 89, 96, 97]
+    assert all(d[k] == 0.0 for k in range(at(0.04), at(0.05)) if k not in spikes)
+    assert not got[at(0.061)].right_ok and math.isnan(got[at(0.061)].height_right_m)
+    assert [g.state_sent for g in got[at(0.07):at(0.073)]] == [False] * 6
+    # outside the faults the samples are the clean run's, bit for bit
+    for k in (0, at(0.0095), at(0.09), 199):
+        assert got[k] == ref[k]

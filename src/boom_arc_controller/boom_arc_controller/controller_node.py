@@ -5,24 +5,56 @@ Pairs ``/boom/cylinder/setpoint`` with ``/boom/cylinder/state`` of the same stam
 periods, ``/boom/controller/status``. The control law is boom_arc_controller.controllers behind
 boom_arc_controller.supervisor.ControllerSupervisor (bumpless switching and re-tuning).
 Service ``~/reset`` (std_srvs/Trigger) restarts the active law (θ̂, integrator) bumplessly.
+
+Hold (docs/SAFETY_CONTROLLER.md): the command is 0 V with ``enabled = false`` and
+``/boom/controller/status`` says ``holding`` with the reason when the setpoint of the period is
+invalid (``valid = false``, non-finite, out of bounds, wrong frame id) or the state is bad, or
+one input is stale (no good message within ``setpoint_timeout_s`` / ``state_timeout_s`` of the
+node clock; a timer on the node clock answers when nothing arrives). Messages stamped too far
+in the past or future are rejected and counted. θ̂ and the integrator do not move in a hold.
+
+``/boom/valve/applied`` with ``enabled = false`` for a command sent with ``enabled = true``
+(driver disabled, watchdog, override, monitor-only, stroke soft limit) also holds the law:
+the commands are then 0 V with ``enabled = true`` (so the driver can apply again at any
+period without a bump) and the status shows what the law would command (``control_v``). When
+the valve is driven again the law re-engages from 0 V (supervisor.reengage). A backward jump
+of the clock restarts θ̂, the integrator and the observer, is logged and counted.
+``/diagnostics`` carries the rejection counters per input and kind.
 """
 
 from __future__ import annotations
 
 import sys
+from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
-from boom_sensors.ros_params import declare_schema, run_node
+from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
 from boom_sensors.schema import Param, Schema
-from boom_sensors.stamp_pairing import StampPairer
+from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
 from .controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
+from .guard import (
+    BackwardJump,
+    Checked,
+    Freshness,
+    HoldState,
+    InputBounds,
+    Rejection,
+    RejectionCounters,
+    admit,
+    check_cylinder_state,
+    check_frame,
+    check_setpoint,
+)
 from .setpoint import SetpointSample
 from .supervisor import ControllerSupervisor, SupervisorConfig
 
@@ -74,12 +106,31 @@ SCHEMA = Schema(
               min=-1e9, max=1e9, length=4),
         Param("observer.bandwidth_hz", _O.bandwidth_hz, "velocity observer bandwidth",
               unit="Hz", exclusive_min=True, min=0.0, max=500.0),
+        Param("setpoint_timeout_s", 0.005, "hold when no good /boom/cylinder/setpoint for this "
+              "long (10 control periods: above the 1 ms worst timer lateness measured at 2 kHz, "
+              "docs/GRAPH.md; 1/900 of the boom's 4.4 s period)", unit="s", min=1e-3, max=1.0,
+              read_only=True),
+        Param("state_timeout_s", 0.005, "hold when no good /boom/cylinder/state for this long "
+              "(same reasoning as setpoint_timeout_s)", unit="s", min=1e-3, max=1.0,
+              read_only=True),
+        Param("max_future_s", 0.005, "reject messages stamped further ahead of the node clock "
+              "(the clock may lag a message by a few periods across processes)", unit="s",
+              min=0.0, max=1.0),
+        Param("setpoint_frame_id", "boom_cylinder", "header.frame_id required on "
+              "/boom/cylinder/setpoint"),
+        Param("state_frame_id", "boom_cylinder", "header.frame_id required on "
+              "/boom/cylinder/state"),
+        Param("diagnostics_every_periods", 2000, "publish /diagnostics every N periods (and at "
+              "every hold or re-engage)", min=1, max=1_000_000_000),
     ),
     cross_checks=(_theta_order,),
 )
 
 RELIABLE = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
                       history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+SETPOINT, STATE = 0, 1
+VALVE_NOT_APPLIED = ("valve not driven (/boom/valve/applied enabled = false: disabled, watchdog, "
+                     "override, monitor-only or stroke soft limit)")
 
 
 def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
@@ -99,25 +150,52 @@ def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
 
 
 class ControllerNode(Node):
-    """Thin wrapper around ControllerSupervisor."""
+    """Thin wrapper around ControllerSupervisor and the input guards."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
-        self.supervisor = ControllerSupervisor(supervisor_config(self.values),
-                                               self.values["control_period_s"])
+        v = self.values
+        self.supervisor = ControllerSupervisor(supervisor_config(v), v["control_period_s"])
+        self.bounds = InputBounds()
+        self.counters = RejectionCounters()
+        self.hold = HoldState()
+        self.time_jumps = 0
+        self.valve_not_applied = False
+        """True while the driver does not apply the commands sent with enabled = true."""
+        self._fresh = (Freshness(v["setpoint_timeout_s"]), Freshness(v["state_timeout_s"]))
+        self._clock_watch = BackwardJump(0.0)
+        self._jumped = False
+        self._sent_enabled: deque[int] = deque(maxlen=64)
+        self._last_out_ns = -1
+        self._count = 0
+        self._shadow_u = 0.0
         self.pub_cmd = self.create_publisher(ValveCommand, "/boom/valve/command", RELIABLE)
         self.pub_status = self.create_publisher(ControllerStatus, "/boom/controller/status",
                                                 RELIABLE)
-        self.pairer = StampPairer(2, self._on_pair, lambda: self.pub_cmd.publish(self._cmd))
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        self.pairer = self._new_pairer()
         self.create_subscription(CylinderSetpoint, "/boom/cylinder/setpoint",
-                                 lambda m: self.pairer.put(0, m), RELIABLE)
+                                 lambda m: self._on_input(SETPOINT, m), RELIABLE)
         self.create_subscription(CylinderState, "/boom/cylinder/state",
-                                 lambda m: self.pairer.put(1, m), RELIABLE)
+                                 lambda m: self._on_input(STATE, m), RELIABLE)
+        self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._cmd = ValveCommand(enabled=True)
         self._cmd.header.frame_id = "boom_valve"
-        self._count = 0
+        clock = self.get_clock()
+        self._jump_handle = clock.create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_jump)
+        now = clock.now().nanoseconds
+        for f in self._fresh:
+            f.start(now)
+        self._timer = self.create_timer(
+            0.5 * min(v["setpoint_timeout_s"], v["state_timeout_s"]), self._on_timer)
+
+    def _new_pairer(self) -> StampPairer:
+        return StampPairer(2, self._on_pair, lambda: self.pub_cmd.publish(self._cmd))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         """~/reset: restart the control law (θ̂ to nominal, integrator), bumplessly."""
@@ -131,28 +209,184 @@ class ControllerNode(Node):
         self.supervisor.request(supervisor_config(values))
         self.values = values
 
-    def _on_pair(self, sp: CylinderSetpoint, state: CylinderState) -> None:
+    # --- time
+    def _on_jump(self, jump: TimeJump) -> None:
+        del jump
+        self._jumped = True  # handled with the next input (rcl calls this inside /clock)
+
+    def _now_ns(self) -> int:
+        """The node clock; a backward jump since the last call resets the node first."""
+        now: int = self.get_clock().now().nanoseconds
+        back = self._clock_watch.check(now)
+        if back or self._jumped:
+            self._jumped = False
+            self._reset_after_jump(now)
+        return now
+
+    def _reset_after_jump(self, now_ns: int) -> None:
+        self.time_jumps += 1
+        self.supervisor.reset_after_time_jump()
+        self.pairer = self._new_pairer()
+        self._last_out_ns = -1
+        self._sent_enabled.clear()
+        self.valve_not_applied = False
+        for f in self._fresh:
+            f.reset(now_ns)
+        self.get_logger().warning(
+            f"clock jumped back to {now_ns * 1e-9:.6f} s: θ̂, integrator and observer reset "
+            f"(jump {self.time_jumps})")
+        self.hold.hold("clock jumped back")
+        self._diagnostics(self._cmd.header.stamp)
+
+    # --- inputs
+    def _on_applied(self, msg: ValveCommand) -> None:
+        key = stamp_ns(msg)
+        if key not in self._sent_enabled:
+            return  # not a command of ours that asked to drive the valve
+        if not msg.enabled and not self.valve_not_applied:
+            self.valve_not_applied = True
+            self.get_logger().warning(f"controller holds: {VALVE_NOT_APPLIED}")
+        elif msg.enabled and self.valve_not_applied:
+            self.valve_not_applied = False  # re-engages at the next period
+
+    def _check(self, slot: int, msg: Any) -> Rejection | None:
+        b, v = self.bounds, self.values
+        if slot == SETPOINT:
+            return check_frame("setpoint", msg.header.frame_id, v["setpoint_frame_id"]) or \
+                check_setpoint(msg.valid, msg.position_m, msg.velocity_m_s,
+                               msg.acceleration_m_s2, msg.jerk_m_s3, b)
+        return check_frame("state", msg.header.frame_id, v["state_frame_id"]) or \
+            check_cylinder_state(msg.position_m, msg.pressure_a_pa, msg.pressure_b_pa,
+                                 msg.load_pressure_pa, b)
+
+    def _on_input(self, slot: int, msg: Any) -> None:
+        what = ("setpoint", "state")[slot]
+        now = self._now_ns()
+        key = stamp_ns(msg)
+        timeout = self.values[("setpoint_timeout_s", "state_timeout_s")[slot]]
+        checked = admit(what, msg, key, now, timeout, self.values["max_future_s"],
+                        lambda: self._check(slot, msg), self._fresh[slot], self.counters)
+        if checked is None:
+            return
+        problem = checked.problem
+        self.pairer.put(slot, checked)
+        if key <= self._last_out_ns:
+            return
+        if slot == SETPOINT and problem is not None:
+            # a hold does not need the state: answer the period now (with the root cause
+            # when the state is stale too: the setpoint node then holds for the same reason)
+            reason = "state stale" if self._fresh[STATE].stale(now) else str(problem)
+            self._publish_hold(msg.header.stamp, key, reason)
+        elif self._fresh[1 - slot].stale(now):
+            self._publish_hold(msg.header.stamp, key, f"{('setpoint', 'state')[1 - slot]} stale")
+
+    def _on_timer(self) -> None:
+        now = self._now_ns()
+        if now <= self._last_out_ns:
+            return
+        for slot, what in ((STATE, "state"), (SETPOINT, "setpoint")):  # the root cause first
+            if self._fresh[slot].stale(now):
+                self._publish_hold(self.get_clock().now().to_msg(), now, f"{what} stale")
+                return
+
+    # --- outputs
+    def _on_pair(self, sp_c: Checked, state_c: Checked) -> None:
+        key = stamp_ns(sp_c)
+        if key < self._last_out_ns:
+            return
+        if key == self._last_out_ns:  # already answered (a hold): send it again
+            self.pub_cmd.publish(self._cmd)
+            return
+        sp, state = sp_c.msg, state_c.msg
+        problem = sp_c.problem or state_c.problem
+        good_state = state_c.problem is None
+        if problem is not None:
+            self._publish_hold(sp.header.stamp, key, str(problem),
+                               state if good_state else None)
+            return
         sample = SetpointSample(sp.position_m, sp.velocity_m_s, sp.acceleration_m_s2,
                                 sp.jerk_m_s3, 0.0)
+        if self.valve_not_applied:
+            self._publish_hold(sp.header.stamp, key, VALVE_NOT_APPLIED, state, sample,
+                               request_valve=True)
+            return
+        if self.hold.run():
+            self.supervisor.reengage(0.0)  # the valve had 0 V during the hold
+            self.get_logger().info("controller re-engages from 0 V")
+            self._transition = True
         u = self.supervisor.step(sample, state.position_m, state.load_pressure_pa)
+        self._shadow_u = u
+        self._publish_command(sp.header.stamp, key, u, True)
+
+    def _publish_hold(self, stamp: Any, key: int, reason: str, state: Any = None,
+                      sample: SetpointSample | None = None, request_valve: bool = False) -> None:
+        """Valve null for this period; θ̂ and integrators frozen.
+
+        ``request_valve``: the driver does not apply our commands; send 0 V with enabled =
+        true so it may drive the valve again at any period, from 0 V (no bump).
+        """
+        if state is not None:
+            self._shadow_u = self.supervisor.hold_step(sample, state.position_m,
+                                                       state.load_pressure_pa)
+        else:
+            self._shadow_u = self.supervisor.hold_step(None, None, None)
+        entered = self.hold.hold(reason)
+        if entered:
+            self.get_logger().warning(f"controller holds: {reason}")
+        self._transition = entered or self._transition
+        self._publish_command(stamp, key, 0.0, request_valve)
+
+    def _publish_command(self, stamp: Any, key: int, u: float, enabled: bool) -> None:
         cmd = self._cmd
-        cmd.header.stamp = sp.header.stamp
+        cmd.header.stamp = stamp
         cmd.voltage_v = float(u)
-        cmd.saturated = abs(u) >= self.values["max_voltage_v"]
+        cmd.saturated = enabled and abs(u) >= self.values["max_voltage_v"]
+        cmd.enabled = enabled
         self.pub_cmd.publish(cmd)
+        self._last_out_ns = key
+        if enabled:
+            self._sent_enabled.append(key)
         self._count += 1
-        if self._count % self.values["status_every"] == 0:
-            st = self.supervisor.status()
-            msg = ControllerStatus()
-            msg.header.stamp = sp.header.stamp
-            msg.controller = st["controller"]
-            msg.mode = "active"
-            msg.z1_m = float(st.get("z1_m", 0.0))
-            msg.z2_m_s = float(st.get("z2_m_s", 0.0))
-            msg.z3 = float(st.get("z3_m_s2", 0.0))
-            msg.theta_hat = [float(x) for x in st.get("theta_hat", [])]
-            msg.control_v = float(u)
-            self.pub_status.publish(msg)
+        transition, self._transition = self._transition, False
+        if transition or self._count % self.values["status_every"] == 0:
+            self._status(stamp)
+        if transition or self._count % self.values["diagnostics_every_periods"] == 0:
+            self._diagnostics(stamp)
+
+    _transition = False
+
+    def _status(self, stamp: Any) -> None:
+        st = self.supervisor.status()
+        h = self.hold
+        msg = ControllerStatus()
+        msg.header.stamp = stamp
+        msg.controller = st["controller"]
+        msg.mode = ("monitor" if h.reason == VALVE_NOT_APPLIED else "hold") if h.holding \
+            else "active"
+        msg.z1_m = float(st.get("z1_m", 0.0))
+        msg.z2_m_s = float(st.get("z2_m_s", 0.0))
+        msg.z3 = float(st.get("z3_m_s2", 0.0))
+        msg.theta_hat = [float(x) for x in st.get("theta_hat", [])]
+        msg.control_v = float(self._shadow_u)
+        msg.holding = h.holding
+        msg.hold_reason = h.reason
+        self.pub_status.publish(msg)
+
+    def _diagnostics(self, stamp: Any) -> None:
+        h, c = self.hold, self.counters
+        level = 1 if h.holding or c.total() or self.time_jumps else 0
+        message = (f"holding: {h.reason}" if h.holding else "running") + (
+            f", {c.total()} messages rejected" if c.total() else "")
+        values: dict[str, object] = {
+            "holding": h.holding, "hold_reason": h.reason, "holds": h.holds,
+            "reengages": h.reengages, "time_jumps": self.time_jumps,
+            "periods": self._count, "valve_not_applied": self.valve_not_applied,
+            "pairing_dropped": self.pairer.dropped, "last_rejection": c.last,
+            **c.counts,
+        }
+        self._pub_diag.publish(diagnostics_message(
+            stamp, f"{self.get_name()}: input guard", "boom_roll_controller", level, message,
+            values))
 
 
 def main(args: list[str] | None = None) -> int:

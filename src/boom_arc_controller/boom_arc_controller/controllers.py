@@ -147,8 +147,12 @@ class PiController:
         u = ops.maximum(ops.minimum(u_raw, c.max_voltage_v), -c.max_voltage_v)
         # integrate unless saturated with the error pushing further out
         winding = ((u_raw > c.max_voltage_v) & (e > 0.0)) | ((u_raw < -c.max_voltage_v) & (e < 0.0))
-        self.integral = self.integral + ops.select(winding, 0.0 * e, e * self.dt_s)
-        self._e, self._u = e, u
+        integral = self.integral + ops.select(winding, 0.0 * e, e * self.dt_s)
+        # a non-finite input never enters the integrator and never drives the valve
+        ok = ops.isfinite(sp.position_m) & ops.isfinite(y_m) & ops.isfinite(integral)
+        self.integral = ops.select(ok, integral, self.integral)
+        u = ops.select(ok, u, 0.0 * self.integral)
+        self._e, self._u = ops.select(ok, e, 0.0 * self.integral), u
         return u
 
     def status(self) -> dict[str, Any]:
@@ -306,13 +310,24 @@ class ArcController:
         h = self.dt_s
         lo, hi = c.theta_min, c.theta_max
         mx, mn = ops.maximum, ops.minimum
-        self.theta_hat = [
+        new = [
             mx(mn(th1 + h * dth[0], hi[0]), lo[0]),
             mx(mn(th2 + h * dth[1], hi[1]), lo[1]),
             mx(mn(th3 + h * dth[2], hi[2]), lo[2]),
             mx(mn(th4 + h * dth[3], hi[3]), lo[3]),
         ]
-        self._z = (z1, z2, z3)
+        # NaN guard: with any non-finite input (or result) θ̂ keeps its value and the command
+        # is 0 V. The check is on the inputs too: ±Inf would be clipped to finite values by
+        # the projection and the saturation and pass unnoticed otherwise.
+        fin = ops.isfinite
+        ok = fin(x1) & fin(x2) & fin(p_load_pa) & fin(xd) & fin(vd) & fin(ad) & fin(jd) & fin(u)
+        for t in new:
+            ok = ok & fin(t)
+        zero = 0.0 * th1
+        self.theta_hat = [ops.select(ok, t_new, t_old)
+                          for t_new, t_old in zip(new, self.theta_hat, strict=True)]
+        u = ops.select(ok, u, zero)
+        self._z = (ops.select(ok, z1, zero), ops.select(ok, z2, zero), ops.select(ok, z3, zero))
         self._u = u
         return u
 

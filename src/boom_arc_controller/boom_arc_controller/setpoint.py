@@ -37,7 +37,7 @@ from typing import Any
 from .nominal import DEG, SuspensionModel
 from .numeric import Ops
 
-__all__ = ["SetpointConfig", "SetpointGenerator", "SetpointSample"]
+__all__ = ["ReengageBlend", "SetpointConfig", "SetpointGenerator", "SetpointSample"]
 
 _ORDER = 6
 
@@ -115,6 +115,7 @@ class SetpointGenerator:
         q1 = (p2 - q2 * c0) / c1
         q0 = (p1 - q1 * c0) / c1
         self._rem = p0 - q0 * c0
+        self._c0_rad, self._b0 = c0, b0
         # exact discretisation of the 7-state filter x = [w1..w6, e] for an input ramping
         # linearly from the previous to the newest measurement over the period (first-order
         # hold): the filter sees a continuous input, so even the jerk is free of the
@@ -157,6 +158,46 @@ class SetpointGenerator:
         self._m1 = zeros * 1.0
         self._m2 = zeros * 1.0
         self._r_prev = zeros * 1.0
+
+    def reinitialise(self, position_m: Any, model_at_rest: bool = False) -> None:
+        """Restart the filter at rest at ``position_m`` (bumpless re-engage after a hold).
+
+        The filter state becomes the steady state whose output is y_d = position_m with every
+        derivative zero: the lags w1..w6 at r0 = G_m(0) y and e = R r0 / c0 (the DC gain of
+        Q G_m⁻¹ is 1/G_m(0)). From there the trajectory converges to the roll-derived target
+        with the filter's own dynamics (C³, no jump). The model state G_m y is kept: it follows
+        the measured stroke, so d̂ stays right. ``model_at_rest`` also sets the model state to
+        rest at ``position_m`` (when the stroke measurement itself was missing or bad).
+        """
+        if model_at_rest:
+            self._m1 = position_m / self._b0
+            self._m2 = 0.0 * position_m
+        self._filter_at_rest(position_m * (self._c0_rad / self._b0))
+
+    def restart(self, roll_meas_rad: Any, stroke_meas_m: Any, model_at_rest: bool = False) -> None:
+        """Restart the filter at rest at the roll-derived target (after inputs it could not use).
+
+        The filter input r = -d̂ is taken as constant: the filter state becomes its steady
+        state for the current d̂ = β - G_m y, so the next samples are the target at rest with
+        no transient (a restart at any other point would start the IMC's response to a step,
+        whose derivatives are large). ``model_at_rest`` first sets the model state to rest at
+        ``stroke_meas_m``. The node hands over from the cylinder with a ReengageBlend.
+        """
+        if model_at_rest:
+            self._m1 = stroke_meas_m / self._b0
+            self._m2 = 0.0 * stroke_meas_m
+        self._filter_at_rest(-(roll_meas_rad - self.model_roll_rad()))
+
+    def _filter_at_rest(self, r0: Any) -> None:
+        import numpy as np
+
+        e0 = self._rem * r0 / self._c0_rad
+        if self._vec:
+            self._x = np.vstack([np.broadcast_to(r0, self._x.shape[1:])] * 6
+                                + [np.broadcast_to(e0, self._x.shape[1:])]).astype(float)
+        else:
+            self._x = [r0 * 1.0] * 6 + [e0 * 1.0]
+        self._r_prev = r0 * 1.0
 
     def adopt_state(self, other: SetpointGenerator) -> None:
         """Continue from another generator's filter and model states (parameter change)."""
@@ -217,11 +258,80 @@ class SetpointGenerator:
                     acc = acc + row[j] * x[j]
                 new.append(acc)
             self._x = new
+        self.advance_model(stroke_meas_m)
+        return sample
+
+    def advance_model(self, stroke_meas_m: Any) -> None:
+        """Advance the model state G_m y by one period with the measured stroke.
+
+        `step` does this itself; a node that holds (no valid roll) calls it alone so that d̂
+        stays right for the re-engagement.
+        """
         g = self._gm
         m1, m2 = self._m1, self._m2
         self._m1 = g[0] * m1 + g[1] * m2 + g[6] * stroke_meas_m
         self._m2 = g[2] * m1 + g[3] * m2 + g[7] * stroke_meas_m
-        return sample
+
+
+class ReengageBlend:
+    """C³ hand-over from where the cylinder is to the generator's trajectory (re-engage).
+
+    When the valve is driven again after a hold, the published setpoint must start at the
+    cylinder (position, and velocity, acceleration and jerk of the cylinder at rest: 0) and
+    reach the roll-derived trajectory without a step in any derivative. `start` takes the
+    offsets o_k = (start value − trajectory value) of position .. jerk; `apply` adds
+    o(t) = Σ c_i t^i (degree 7), whose value and first three derivatives are the offsets at
+    t = 0 and zero at t = duration_s, to each trajectory sample; after that it adds nothing.
+
+    Args:
+        duration_s: Length of the hand-over (s).
+        dt_s: Control period (s).
+    """
+
+    def __init__(self, duration_s: float, dt_s: float) -> None:
+        if not (math.isfinite(duration_s) and duration_s > 0.0):
+            raise ValueError(f"duration_s = {duration_s!r}: must be a finite number > 0 s")
+        self.duration_s = duration_s
+        self.dt_s = dt_s
+        self._c: list[float] = []
+        self._n = 0
+        self._steps = 0
+
+    @property
+    def active(self) -> bool:
+        """True while the hand-over adds an offset."""
+        return self._n < self._steps
+
+    def start(self, p0: float, v0: float, a0: float, j0: float) -> None:
+        """Begin a hand-over with these offsets (m, m/s, m/s², m/s³)."""
+        import numpy as np
+
+        t = self.duration_s
+        c = [p0, v0, a0 / 2.0, j0 / 6.0]
+        # o^(k)(T) = 0, k = 0..3, for the unknown c4..c7
+        m = np.array([[math.perm(i, k) * t ** (i - k) for i in range(4, 8)] for k in range(4)])
+        rhs = -np.array([sum(math.perm(i, k) * c[i] * t ** (i - k) for i in range(k, 4))
+                         for k in range(4)])
+        c += [float(x) for x in np.linalg.solve(m, rhs)]
+        self._c = c
+        self._n = 0
+        self._steps = max(1, round(t / self.dt_s))
+
+    def cancel(self) -> None:
+        """Stop adding an offset."""
+        self._steps = self._n = 0
+
+    def apply(self, sp: SetpointSample) -> SetpointSample:
+        """The sample plus the hand-over offset of this period; advances one period."""
+        if not self.active:
+            return sp
+        t = self._n * self.dt_s
+        self._n += 1
+        c = self._c
+        o = [sum(math.perm(i, k) * c[i] * t ** (i - k) for i in range(k, 8)) for k in range(4)]
+        return SetpointSample(sp.position_m + o[0], sp.velocity_m_s + o[1],
+                              sp.acceleration_m_s2 + o[2], sp.jerk_m_s3 + o[3],
+                              sp.disturbance_rad)
 
 
 def _zoh_second_order(

@@ -2,7 +2,25 @@
 
 Pairs ``/boom/roll`` (boom_msgs/RollEstimate) with ``/boom/cylinder/state`` of the same stamp
 and publishes ``/boom/cylinder/setpoint`` (boom_msgs/CylinderSetpoint) with that stamp. The
-algorithm is boom_arc_controller.setpoint.SetpointGenerator.
+algorithm is boom_arc_controller.setpoint.SetpointGenerator; the input checks are
+boom_arc_controller.guard (docs/SAFETY_CONTROLLER.md).
+
+Hold: the setpoint is published with ``valid = false`` (the controller then nulls the valve)
+when the roll estimate says ``valid = false``, or a roll or state message is bad (non-finite,
+out of bounds, wrong frame id, oversized), or one input is stale (no good message within
+``roll_timeout_s`` / ``state_timeout_s`` of the node clock). Messages stamped too far in the
+past or the future are rejected and counted without being paired. A timer on the node clock
+(simulated time in lockstep) publishes the hold when nothing arrives at all.
+
+Re-engage: while ``/boom/valve/applied`` says the valve is not driven (``enabled = false``:
+the controller holds, or the driver is disabled, in override or monitor-only), the published
+setpoint is the measured cylinder position at rest (the filter keeps running on good inputs);
+when the valve is driven again a C³ blend (setpoint.ReengageBlend, ``reengage_time_s``) hands
+over from the cylinder to the roll-derived trajectory. After inputs the filter could not use
+(no valid roll, bad state) it restarts at rest at the roll target (SetpointGenerator.restart).
+
+A backward jump of the clock (a replayed bag that loops) resets the generator and the pairing,
+is logged once and counted. ``/diagnostics`` carries the rejection counters per input and kind.
 """
 
 from __future__ import annotations
@@ -10,22 +28,40 @@ from __future__ import annotations
 import sys
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
-from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate
-from boom_sensors.ros_params import declare_schema, run_node
+from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
+from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
 from boom_sensors.schema import Param, Schema
-from boom_sensors.stamp_pairing import StampPairer
+from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
+from .guard import (
+    BackwardJump,
+    Checked,
+    Freshness,
+    HoldState,
+    InputBounds,
+    Rejection,
+    RejectionCounters,
+    admit,
+    check_cylinder_state,
+    check_frame,
+    check_roll,
+)
 from .nominal import SuspensionModel
 from .numeric import SCALAR_OPS
-from .setpoint import SetpointConfig, SetpointGenerator
+from .setpoint import ReengageBlend, SetpointConfig, SetpointGenerator, SetpointSample
 
 __all__ = ["SCHEMA", "SetpointNode", "main"]
 
 _SM = SuspensionModel()
 _SC = SetpointConfig()
+_TIMEOUT = ("input timeout: 10 control periods; above the 1 ms worst timer lateness measured "
+            "at 2 kHz (docs/GRAPH.md), 1/900 of the boom's 4.4 s period")
 SCHEMA = Schema(
     node="setpoint",
     params=(
@@ -43,28 +79,75 @@ SCHEMA = Schema(
               min=0.0, max=1e3),
         Param("model.b1", _SM.b1, "denominator b1 = 2ζω_n", unit="1/s", exclusive_min=True,
               min=0.0, max=1e3),
+        Param("roll_timeout_s", 0.005, f"hold when no good /boom/roll for this long ({_TIMEOUT})",
+              unit="s", min=1e-3, max=1.0, read_only=True),
+        Param("state_timeout_s", 0.005, "hold when no good /boom/cylinder/state for this long "
+              "(same reasoning as roll_timeout_s)", unit="s", min=1e-3, max=1.0,
+              read_only=True),
+        Param("max_future_s", 0.005, "reject messages stamped further ahead of the node clock "
+              "(the clock may lag a message by a few periods across processes)", unit="s",
+              min=0.0, max=1.0),
+        Param("roll_frame_id", "boom", "header.frame_id required on /boom/roll"),
+        Param("state_frame_id", "boom_cylinder", "header.frame_id required on "
+              "/boom/cylinder/state"),
+        Param("reengage_time_s", 0.5, "hand-over from the cylinder to the roll-derived "
+              "trajectory after a hold (C³ blend). 0.5 s: a 10 mm difference then needs at "
+              "most 44 mm/s, a ninth of the valve's 0.41 m/s, so the ARC does not saturate",
+              unit="s", min=1e-3, max=10.0),
+        Param("diagnostics_every_periods", 2000, "publish /diagnostics every N periods (and at "
+              "every hold or re-engage)", min=1, max=1_000_000_000),
     ),
 )
 
 RELIABLE = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
                       history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+ROLL, STATE = 0, 1
 
 
 class SetpointNode(Node):
-    """Thin wrapper around SetpointGenerator."""
+    """Thin wrapper around SetpointGenerator and the input guards."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("setpoint", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
-        self.generator = self._make(self.values)
+        v = self.values
+        self.generator = self._make(v)
+        self.bounds = InputBounds()
+        self.counters = RejectionCounters()
+        self.hold = HoldState()
+        self.time_jumps = 0
+        self._fresh = (Freshness(v["roll_timeout_s"]), Freshness(v["state_timeout_s"]))
+        self._clock_watch = BackwardJump(0.0)
+        self._jumped = False
+        self._engaged = True  # the valve drives the controller's commands (/boom/valve/applied)
+        self._applied_ns = -1
+        self._model_stale = False
+        self._filter_stale = False
+        self._last_stroke_m: float | None = None
+        self._disengaged = False
+        self.blend = ReengageBlend(v["reengage_time_s"], v["control_period_s"])
+        self._last_out_ns = -1
+        self._periods = 0
         self.pub = self.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", RELIABLE)
-        self.pairer = StampPairer(2, self._on_pair, lambda: self.pub.publish(self._out))
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        self.pairer = self._new_pairer()
         self.create_subscription(RollEstimate, "/boom/roll",
-                                 lambda m: self.pairer.put(0, m), RELIABLE)
+                                 lambda m: self._on_input(ROLL, m), RELIABLE)
         self.create_subscription(CylinderState, "/boom/cylinder/state",
-                                 lambda m: self.pairer.put(1, m), RELIABLE)
+                                 lambda m: self._on_input(STATE, m), RELIABLE)
+        self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
         self._out = CylinderSetpoint()
         self._out.header.frame_id = "boom_cylinder"
+        clock = self.get_clock()
+        self._jump_handle = clock.create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_jump)
+        now = clock.now().nanoseconds
+        for f in self._fresh:
+            f.start(now)
+        self._timer = self.create_timer(
+            0.5 * min(v["roll_timeout_s"], v["state_timeout_s"]), self._on_timer)
 
     @staticmethod
     def _make(v: dict[str, Any]) -> SetpointGenerator:
@@ -73,24 +156,210 @@ class SetpointNode(Node):
         cfg = SetpointConfig(v["filter_time_constant_s"], v["stroke_limit_m"])
         return SetpointGenerator(v["control_period_s"], SCALAR_OPS, model, cfg)
 
+    def _new_pairer(self) -> StampPairer:
+        return StampPairer(2, self._on_pair, lambda: self.pub.publish(self._out))
+
     def _apply(self, values: dict[str, Any]) -> None:
         """Rebuild the generator for new parameters; it inherits the old filter state."""
         old = self.generator
         new = self._make(values)
         new.adopt_state(old)
         self.generator = new
+        if values["reengage_time_s"] != self.values["reengage_time_s"] and not self.blend.active:
+            self.blend = ReengageBlend(values["reengage_time_s"], values["control_period_s"])
         self.values = values
 
-    def _on_pair(self, roll: RollEstimate, state: CylinderState) -> None:
-        sp = self.generator.step(roll.roll_rad, state.position_m)
+    # --- time
+    def _on_jump(self, jump: TimeJump) -> None:
+        del jump
+        self._jumped = True  # handled with the next input (rcl calls this inside /clock)
+
+    def _now_ns(self) -> int:
+        """The node clock; a backward jump since the last call resets the node first."""
+        now: int = self.get_clock().now().nanoseconds
+        back = self._clock_watch.check(now)
+        if back or self._jumped:
+            self._jumped = False
+            self._reset_after_jump(now)
+        return now
+
+    def _reset_after_jump(self, now_ns: int) -> None:
+        self.time_jumps += 1
+        self.generator.reset()
+        self._model_stale = self._filter_stale = True
+        self._last_stroke_m = None
+        self.blend.cancel()
+        self.pairer = self._new_pairer()
+        self._last_out_ns = -1
+        self._applied_ns = -1
+        for f in self._fresh:
+            f.reset(now_ns)
+        self.get_logger().warning(
+            f"clock jumped back to {now_ns * 1e-9:.6f} s: setpoint generator and pairing reset "
+            f"(jump {self.time_jumps})")
+        self.hold.hold("clock jumped back")
+        self._diagnostics(self._out.header.stamp)
+
+    # --- inputs
+    def _on_applied(self, msg: ValveCommand) -> None:
+        key = stamp_ns(msg)
+        if key >= self._applied_ns:
+            self._applied_ns = key
+            self._engaged = bool(msg.enabled)
+
+    def _check(self, slot: int, msg: Any) -> Rejection | None:
+        b = self.bounds
+        if slot == ROLL:
+            return check_frame("roll", msg.header.frame_id, self.values["roll_frame_id"]) or \
+                check_roll(msg.valid, msg.roll_rad, msg.roll_rate_rad_s,
+                           (len(msg.heights_m), len(msg.sensor_positions_m),
+                            len(msg.sensor_valid), len(msg.sensor_status)), b)
+        return check_frame("state", msg.header.frame_id, self.values["state_frame_id"]) or \
+            check_cylinder_state(msg.position_m, msg.pressure_a_pa, msg.pressure_b_pa,
+                                 msg.load_pressure_pa, b)
+
+    def _on_input(self, slot: int, msg: Any) -> None:
+        what = ("roll", "state")[slot]
+        now = self._now_ns()
+        key = stamp_ns(msg)
+        timeout = self.values[("roll_timeout_s", "state_timeout_s")[slot]]
+        checked = admit(what, msg, key, now, timeout, self.values["max_future_s"],
+                        lambda: self._check(slot, msg), self._fresh[slot], self.counters)
+        if checked is None:
+            return
+        problem = checked.problem
+        self.pairer.put(slot, checked)
+        if problem is None and slot == STATE:
+            self._last_stroke_m = float(msg.position_m)
+        if key > self._last_out_ns and self._fresh[1 - slot].stale(now):
+            ran = False
+            if slot == ROLL and problem is None and self._last_stroke_m is not None \
+                    and not self._filter_stale:
+                # the state is missing and the valve is at null: the cylinder stays at the
+                # last measured stroke, so the filter keeps running with it (no restart later)
+                self.generator.step(msg.roll_rad, self._last_stroke_m)
+                ran = True
+            elif slot == ROLL:
+                self._model_without_state()
+            self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
+                               filter_ran=ran)
+
+    def _on_timer(self) -> None:
+        now = self._now_ns()
+        if now <= self._last_out_ns:
+            return
+        for slot, what in ((STATE, "state"), (ROLL, "roll")):  # the root cause first
+            if self._fresh[slot].stale(now):
+                if slot == STATE:
+                    self._model_without_state()
+                stamp = self.get_clock().now().to_msg()
+                self._publish_hold(stamp, now, f"{what} stale")
+                return
+
+    # --- outputs
+    def _on_pair(self, roll_c: Checked, state_c: Checked) -> None:
+        key = stamp_ns(roll_c)
+        if key < self._last_out_ns:
+            return
+        if key == self._last_out_ns:  # already answered (a hold): send it again
+            self.pub.publish(self._out)
+            return
+        roll, state = roll_c.msg, state_c.msg
+        y = state.position_m
+        if state_c.problem is not None:
+            self._model_without_state()
+            self._publish_hold(roll.header.stamp, key, str(state_c.problem))
+            return
+        if roll_c.problem is not None:
+            self.generator.advance_model(y)  # d̂ stays right for the restart
+            self._filter_stale = True
+            self._publish_hold(roll.header.stamp, key, str(roll_c.problem), position_m=y)
+            return
+        if self._filter_stale:  # the filter could not run: restart it at rest at the target
+            self.generator.restart(roll.roll_rad, y, model_at_rest=self._model_stale)
+            self._filter_stale = self._model_stale = False
+        traj = self.generator.step(roll.roll_rad, y)
+        if not self._engaged or self.hold.holding:
+            # the valve is not driven: the setpoint is where the cylinder is, at rest, so the
+            # controller can re-engage at any period without a jump
+            self._disengaged = True
+            self.blend.cancel()
+            sp = SetpointSample(y, 0.0, 0.0, 0.0, traj.disturbance_rad)
+        else:
+            if self._disengaged:  # driven again: hand over from the cylinder (C³)
+                self._disengaged = False
+                self.blend.start(y - traj.position_m, -traj.velocity_m_s,
+                                 -traj.acceleration_m_s2, -traj.jerk_m_s3)
+            sp = self.blend.apply(traj)
+        lim = self.values["stroke_limit_m"]
         out = self._out
         out.header.stamp = roll.header.stamp
-        out.position_m = sp.position_m
-        out.velocity_m_s = sp.velocity_m_s
-        out.acceleration_m_s2 = sp.acceleration_m_s2
-        out.jerk_m_s3 = sp.jerk_m_s3
+        if abs(sp.position_m) <= lim:
+            out.position_m = sp.position_m
+            out.velocity_m_s = sp.velocity_m_s
+            out.acceleration_m_s2 = sp.acceleration_m_s2
+            out.jerk_m_s3 = sp.jerk_m_s3
+        else:
+            out.position_m = max(min(sp.position_m, lim), -lim)
+            out.velocity_m_s = out.acceleration_m_s2 = out.jerk_m_s3 = 0.0
         out.valid = True
         self.pub.publish(out)
+        self._last_out_ns = key
+        if self.hold.run():
+            self.get_logger().info("inputs good again: setpoint re-engages from the cylinder")
+            self._diagnostics(out.header.stamp)
+        self._count_period(out.header.stamp)
+
+    def _model_without_state(self) -> None:
+        """A period without a good stroke: the model G_m y goes on with the last good one.
+
+        The valve is at null while the node holds, so the cylinder stays where it was last
+        measured (leakage aside); without any good stroke yet the model restarts at rest.
+        """
+        if self._last_stroke_m is None:
+            self._model_stale = True
+        else:
+            self.generator.advance_model(self._last_stroke_m)
+
+    def _publish_hold(self, stamp: Any, key: int, reason: str,
+                      position_m: float | None = None, filter_ran: bool = False) -> None:
+        if not filter_ran:
+            self._filter_stale = True  # restart the filter at the next good pair
+        out = self._out
+        out.header.stamp = stamp
+        if position_m is not None:
+            out.position_m = float(position_m)
+        out.velocity_m_s = out.acceleration_m_s2 = out.jerk_m_s3 = 0.0
+        out.valid = False
+        self.pub.publish(out)
+        self._last_out_ns = key
+        if self.hold.hold(reason):
+            self.get_logger().warning(f"setpoint holds: {reason}")
+            self._diagnostics(stamp)
+        else:
+            self.hold.reason = reason
+        self._count_period(stamp)
+
+    def _count_period(self, stamp: Any) -> None:
+        self._periods += 1
+        if self._periods % self.values["diagnostics_every_periods"] == 0:
+            self._diagnostics(stamp)
+
+    def _diagnostics(self, stamp: Any) -> None:
+        h, c = self.hold, self.counters
+        level = 1 if h.holding or c.total() or self.time_jumps else 0
+        message = (f"holding: {h.reason}" if h.holding else "running") + (
+            f", {c.total()} messages rejected" if c.total() else "")
+        values: dict[str, object] = {
+            "holding": h.holding, "hold_reason": h.reason, "holds": h.holds,
+            "reengages": h.reengages, "time_jumps": self.time_jumps,
+            "periods": self._periods, "valve_driven": self._engaged,
+            "pairing_dropped": self.pairer.dropped, "last_rejection": c.last,
+            **c.counts,
+        }
+        self._pub_diag.publish(diagnostics_message(
+            stamp, f"{self.get_name()}: input guard", "boom_roll_setpoint", level, message,
+            values))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -6,10 +6,21 @@ requested and carries the difference as an offset that decays with time constant
 ``bump_time_constant_s`` (first order, exact per period). For the PI the offset is handed to its
 integrator instead, so the PI continues exactly from the old output. The valve command therefore
 changes by at most the normal control action plus ``offset · (1 − e^(−h/τ))`` per period.
+
+Hold and re-engage (docs/SAFETY_CONTROLLER.md): while the node holds (`hold_step`) the valve is
+null and the law does not advance: θ̂ and the PI integrator are frozen (no wind-up while the
+valve is not driven), the velocity observer keeps following good position samples.
+`reengage(u_applied_v)` makes the next `step` hand over from the voltage the valve had during
+the hold (0 V) with the same mechanism as a switch: the PI's integrator is set so its output
+continues from it, the ARC's output difference becomes the decaying offset. θ̂ is kept (a
+parameter estimate of the hydraulics, still valid after a hold). `reset_after_time_jump`
+(the clock went backwards) restarts what integrates over time: θ̂ to nominal, the integrator
+to zero, the observer at the next position sample.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -55,6 +66,9 @@ class ControllerSupervisor:
         self._reset_pending = False
         self.last_u = 0.0
         self.switches = 0
+        self.time_jumps = 0
+        self._handover_from: float | None = None
+        self._observer_stale = False
 
     def _make(self, cfg: SupervisorConfig) -> Controller:
         return make_controller(cfg.controller, self.dt_s, SCALAR_OPS, 0.0, arc=cfg.arc, pi=cfg.pi)
@@ -72,26 +86,79 @@ class ControllerSupervisor:
         self._pending = self.config
         self._reset_pending = True
 
+    def reengage(self, u_applied_v: float = 0.0) -> None:
+        """Resume after a hold: the next `step` continues from ``u_applied_v`` without a bump."""
+        self._handover_from = float(u_applied_v)
+
+    def reset_after_time_jump(self) -> None:
+        """The clock went backwards: restart θ̂ (nominal), the integrator (0) and the observer.
+
+        The next `step` hands over from 0 V (the node holds until its inputs are fresh again).
+        """
+        self.controller = self._make(self.config)
+        self._observer = self.config.observer.make(self.dt_s)
+        self._observer_stale = True
+        self._offset = 0.0
+        self._handover_from = 0.0
+        self.last_u = 0.0
+        self.time_jumps += 1
+
+    def _observe(self, y_m: float) -> float:
+        if self._observer_stale:  # restart at the measured position, at rest
+            self._observer.y_hat, self._observer.v_hat = y_m, 0.0
+            self._observer_stale = False
+        v_hat: float = self._observer.update(y_m)
+        return v_hat
+
+    def hold_step(
+        self, sp: SetpointSample | None, y_m: float | None, p_load_pa: float | None
+    ) -> float:
+        """One period in hold (valve null): nothing that integrates advances.
+
+        The observer follows ``y_m`` when it is given (a good sample), else it restarts at the
+        next good one. Returns the command the law would give now (V, monitoring only: the
+        law is evaluated on a copy, so θ̂ and the integrator stay frozen), 0 without inputs.
+        """
+        self.last_u = 0.0
+        if y_m is None or not math.isfinite(y_m):
+            self._observer_stale = True
+            return 0.0
+        v_hat = self._observe(y_m)
+        if sp is None or p_load_pa is None:
+            return 0.0
+        shadow = copy.copy(self.controller)  # step() rebinds θ̂ and the integral, never mutates
+        u = float(shadow.step(sp, y_m, v_hat, p_load_pa))
+        return u if math.isfinite(u) else 0.0
+
     def step(self, sp: SetpointSample, y_m: float, p_load_pa: float) -> float:
         """One control period: the valve command (V)."""
         u: float  # the controllers are typed Any (float or array); this path runs floats
-        v_hat = self._observer.update(y_m)
-        if self._pending is not None:
-            cfg, self._pending = self._pending, None
-            u_old = self.controller.step(sp, y_m, v_hat, p_load_pa) + self._offset
-            keep_arc = (
-                cfg.controller == self.config.controller == "arc"
-                and cfg.arc.gamma == self.config.arc.gamma
-                and not self._reset_pending
-            )
-            self._reset_pending = False
-            new = self._make(cfg)
-            if keep_arc:  # a gain change keeps what the adaptation has learned
-                new.theta_hat = list(self.controller.theta_hat)  # type: ignore[attr-defined]
+        v_hat = self._observe(y_m)
+        if self._pending is not None or self._handover_from is not None:
+            switching = self._pending is not None
+            cfg = self._pending if self._pending is not None else self.config
+            self._pending = None
+            if self._handover_from is not None:  # re-engage: from what the valve had
+                u_old = self._handover_from
+                self._handover_from = None
+            else:
+                u_old = self.controller.step(sp, y_m, v_hat, p_load_pa) + self._offset
+            if switching:
+                keep_arc = (
+                    cfg.controller == self.config.controller == "arc"
+                    and cfg.arc.gamma == self.config.arc.gamma
+                    and not self._reset_pending
+                )
+                self._reset_pending = False
+                new = self._make(cfg)
+                if keep_arc:  # a gain change keeps what the adaptation has learned
+                    new.theta_hat = list(self.controller.theta_hat)  # type: ignore[attr-defined]
+                self.switches += 1
+            else:
+                new = self.controller
             u_new = new.step(sp, y_m, v_hat, p_load_pa)
             self.controller, self.config = new, cfg
             self._decay = math.exp(-self.dt_s / cfg.bump_time_constant_s)
-            self.switches += 1
             if isinstance(new, PiController) and cfg.pi.ki_v_m_s > 0.0:
                 # hand the difference to the integrator: the PI continues from u_old
                 new.integral = new.integral + (u_old - u_new) / cfg.pi.ki_v_m_s

@@ -1,16 +1,29 @@
-"""valve_driver: the servo valve's driver, between the controller and the valve.
+"""valve_driver: the servo valve's driver, a managed (lifecycle) node.
 
-Subscribes ``/boom/valve/command`` (boom_msgs/ValveCommand) and, in the same callback, applies
-the command through `boom_arc_controller.valve_driver.ValveOutput` (non-finite → 0 V, disabled
-→ 0 V, else clipped to ±max_voltage_v) and publishes what went to the valve on
-``/boom/valve/applied`` (ValveCommand with the command's header.stamp, the applied voltage_v,
-saturated = clipped here, enabled = the output was driven). With the ``loopback`` backend that
-message is the valve (the simulated plant listens to it); a hardware backend would write the
-D/A converter at the same point.
+Subscribes ``/boom/valve/command`` (boom_msgs/ValveCommand) and, in the same callback, decides
+the valve voltage with `boom_arc_controller.valve_driver.ValveLogic`, writes it to the backend
+(valve_backends: ``loopback`` or ``can``) and publishes what went to the valve on
+``/boom/valve/applied`` (ValveCommand with the command's header.stamp, the voltage, saturated
+= clipped or slew-limited here, enabled = the controller's command reached the valve). With the
+``loopback`` backend that message is the valve (the simulated plant listens to it).
 
-Service ``~/enable`` (std_srvs/SetBool): disabling holds the valve at 0 V at once; an applied
-0 V sample with the last command's stamp is published so a listening plant stops driving too.
-Every ``diagnostics_every_commands`` commands a DiagnosticStatus goes to ``/diagnostics``.
+The applied message goes out for every command received, in every lifecycle state; the valve is
+at 0 V in every state but active. Also:
+
+- a watchdog timer at ``watchdog_period_s`` on the node's clock (simulated time in lockstep):
+  once no command has arrived for ``deadline_s`` it writes 0 V, publishes an applied 0 V
+  message stamped with the clock, at every period until commands return, and reports ERROR on
+  ``/diagnostics``;
+- operator override: service ``~/override`` (std_srvs/SetBool) and topic
+  ``/boom/valve/manual`` (ValveCommand): while on, the operator's command goes to the valve;
+- ``monitor_only`` parameter: the controller runs, the valve stays at 0 V;
+- soft stroke limits from ``/boom/cylinder/state``;
+- service ``~/enable`` (std_srvs/SetBool): disabling holds the valve at 0 V at once;
+- lifecycle services ``~/change_state``, ``~/get_state`` (rclpy.lifecycle); with
+  ``autostart`` the node configures and activates itself at start.
+
+A DiagnosticStatus goes to ``/diagnostics`` on every mode change and every
+``diagnostics_every_commands`` commands. docs/DRIVERS.md has the modes and the measurements.
 """
 
 from __future__ import annotations
@@ -19,12 +32,14 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import SetBool
 
-from boom_msgs.msg import ValveCommand
+from boom_msgs.msg import CylinderState, ValveCommand
+from boom_sensors.height_sensor_node import guard_change_state
 from boom_sensors.ros_params import (
     ParameterError,
     declare_schema,
@@ -32,7 +47,8 @@ from boom_sensors.ros_params import (
     run_node,
 )
 
-from .valve_driver import SCHEMA, ValveCounters, ValveOutput
+from .valve_backends import ValveBackend, open_backend
+from .valve_driver import SCHEMA, Decision, ValveCounters, ValveLogic, mode_level
 
 __all__ = ["QOS", "SCHEMA", "ValveDriverNode", "diagnostic_status", "main"]
 
@@ -41,36 +57,51 @@ QOS = QoSProfile(
 )
 
 
+def _ns(t: Time) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
 def diagnostic_status(
-    counters: ValveCounters, window: ValveCounters, enabled: bool
+    logic: ValveLogic, window: ValveCounters, mode: str, state: str
 ) -> tuple[int, str, dict[str, object]]:
     """(level, message, key → value) of a report over `window` (the counts since the last one).
 
-    WARN when some commands of the window were non-finite or the output is disabled, ERROR
-    when every command of the window was non-finite; saturation alone is normal operation.
+    The level is the mode's (ERROR for a watchdog trip or a non-finite command, WARN when the
+    valve is not driven by the controller: inactive, disabled, override, monitor-only, soft
+    limit), raised to ERROR while the watchdog is tripped (whatever the mode: the controller's
+    commands have stopped) or when every command of the window was non-finite, and to WARN when
+    some were; saturation alone is normal operation.
     """
     n, bad = window.commands, window.non_finite
-    if n and bad == n:
+    level = mode_level(mode)
+    if logic.tripped or (n and bad == n):
         level = 2
-    elif bad or not enabled:
-        level = 1
-    else:
-        level = 0
-    parts = [f"{n} commands", f"{window.saturated} saturated", f"{bad} non-finite"]
-    if not enabled:
-        parts.append("output disabled")
+    elif bad:
+        level = max(level, 1)
+    c = logic.output.counters
+    parts = [f"mode {mode}", f"lifecycle {state}", f"{n} commands",
+             f"{window.saturated} saturated", f"{bad} non-finite"]
+    if logic.tripped:
+        parts.append(f"watchdog: no command for {logic.deadline_ns * 1e-9:g} s, valve at 0 V")
     values: dict[str, object] = {
-        "enabled": enabled,
-        "commands": counters.commands,
-        "saturated": counters.saturated,
-        "non_finite": counters.non_finite,
-        "held_closed": counters.held_closed,
+        "mode": mode,
+        "lifecycle_state": state,
+        "enabled": logic.output.enabled,
+        "override": logic.override,
+        "monitor_only": logic.monitor_only,
+        "watchdog_tripped": logic.tripped,
+        "watchdog_trips": logic.stats.trips,
+        "soft_limit_blocks": logic.stats.soft_limit_blocks,
+        "commands": c.commands,
+        "saturated": c.saturated,
+        "non_finite": c.non_finite,
+        "held_closed": c.held_closed,
     }
     return level, ", ".join(parts), values
 
 
-class ValveDriverNode(Node):
-    """Thin rclpy wrapper around ValveOutput.
+class ValveDriverNode(LifecycleNode):
+    """Thin rclpy lifecycle wrapper around ValveLogic and a valve backend.
 
     Args:
         **kwargs: Passed to rclpy.node.Node (context, cli_args, parameter_overrides, ...).
@@ -87,55 +118,192 @@ class ValveDriverNode(Node):
             self.destroy_node()
             raise
         v = self.values
-        self.output = ValveOutput(v["max_voltage_v"], v["start_enabled"])
+        self.logic = ValveLogic(v)
+        self.output = self.logic.output
+        self.backend: ValveBackend | None = None
+        self.state = "unconfigured"
+        self.mode = ""
         self._window_start = ValveCounters()
-        self._last_stamp: Any = None
+        self._last_stamp: Time | None = None
+        self.decisions = 0
+        self._trips_reported = 0
+        self.last_tick_ns: int | None = None
+        """Node-clock time of the latest watchdog tick (tests wait for it)."""
+        self._out = ValveCommand()
+        self._out.header.frame_id = "boom_valve"
         self._pub = self.create_publisher(ValveCommand, v["applied_topic"], QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(ValveCommand, v["command_topic"], self._on_command, QOS)
+        self.create_subscription(ValveCommand, v["manual_topic"], self._on_manual, QOS)
+        self.create_subscription(CylinderState, v["cylinder_state_topic"], self._on_state, QOS)
         self.create_service(SetBool, "~/enable", self._on_enable)
+        self.create_service(SetBool, "~/override", self._on_override)
+        self._watchdog = self.create_timer(v["watchdog_period_s"], self._on_tick)
+        guard_change_state(self)
+        if v["autostart"]:
+            if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+                self.trigger_activate()
+            else:
+                self.get_logger().error("autostart: configure failed; the node stays "
+                                        "unconfigured and the valve is not driven")
+
+    # --- parameters and lifecycle -------------------------------------------------------------
 
     def _apply(self, values: dict[str, Any]) -> None:
-        self.output.max_voltage_v = values["max_voltage_v"]
+        self.logic.configure(values)
         self.values = values
 
-    def _publish_applied(self, stamp: Any, voltage_v: float, saturated: bool,
-                         enabled: bool) -> None:
-        # The loopback backend: publishing is all there is to do. A hardware backend writes
-        # the D/A converter here, before publishing.
-        out = ValveCommand()
+    def _null_backend(self) -> None:
+        if self.backend is not None:
+            self.backend.write(0.0)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the backend and write 0 V."""
+        v = self.values
+        try:
+            self.backend = open_backend(v["backend"], v["can_interface"], v["can_channel"],
+                                        v["can_id"])
+        except (OSError, ValueError) as exc:
+            self.get_logger().error(f"configure: backend {v['backend']!r}: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self._null_backend()
+        self.state = "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Let commands through; the watchdog arms on the first command."""
+        self.logic.reset_watchdog()
+        self.logic.active = True
+        self.state = "active"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """0 V to the valve at once."""
+        self._stop("inactive")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """0 V, then close the backend."""
+        self._stop("unconfigured")
+        self._close_backend()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """0 V, then close the backend."""
+        self._stop("finalized")
+        self._close_backend()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """0 V and close the backend; the node goes back to unconfigured."""
+        self._stop("unconfigured")
+        self._close_backend()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop(self, new_state: str) -> None:
+        was_active = self.logic.active
+        self.logic.active = False
+        self.state = new_state
+        self._null_backend()
+        if was_active and self._last_stamp is not None:
+            self._publish_applied(self._last_stamp, Decision(0.0, False, False, "inactive"))
+        self._report(self._last_stamp or self.get_clock().now().to_msg(), "inactive",
+                     force=True)
+
+    def _close_backend(self) -> None:
+        if self.backend is not None:
+            self.backend.close()
+            self.backend = None
+
+    def destroy_node(self) -> None:
+        """Write 0 V and close the backend, then destroy the node."""
+        try:
+            self._null_backend()
+            self._close_backend()
+        except (AttributeError, OSError):
+            pass
+        super().destroy_node()
+
+    # --- data ---------------------------------------------------------------------------------
+
+    def _publish_applied(self, stamp: Time, d: Decision) -> None:
+        out = self._out  # one message object, refilled (published by value)
         out.header.stamp = stamp
-        out.header.frame_id = "boom_valve"
-        out.voltage_v = voltage_v
-        out.saturated = saturated
-        out.enabled = enabled
+        out.voltage_v = d.voltage_v
+        out.saturated = d.saturated
+        out.enabled = d.applied
         self._pub.publish(out)
 
+    def _drive(self, stamp: Time, d: Decision) -> None:
+        if self.backend is not None:
+            self.backend.write(d.voltage_v)
+        self._publish_applied(stamp, d)
+        self.decisions += 1
+        trips = self.logic.stats.trips
+        self._report(stamp, d.mode, force=trips != self._trips_reported)  # a trip: at once
+        self._trips_reported = trips
+
+    def _now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
+
     def _on_command(self, cmd: ValveCommand) -> None:
-        applied, saturated = self.output.apply(cmd.voltage_v, cmd.enabled)
+        d = self.logic.command(cmd.voltage_v, cmd.enabled, _ns(cmd.header.stamp), self._now_ns())
         self._last_stamp = cmd.header.stamp
-        self._publish_applied(cmd.header.stamp, applied, saturated,
-                              self.output.drives(cmd.enabled))
+        self._drive(cmd.header.stamp, d)
+
+    def _on_tick(self) -> None:
+        now = self.get_clock().now()
+        self.last_tick_ns = int(now.nanoseconds)
+        d = self.logic.tick(self.last_tick_ns)
+        if d is not None:
+            self._drive(now.to_msg(), d)
+
+    def _on_manual(self, msg: ValveCommand) -> None:
+        self.logic.manual(msg.voltage_v, msg.enabled, self._now_ns())
+
+    def _on_state(self, msg: CylinderState) -> None:
+        self.logic.position(msg.position_m)
+
+    def _report(self, stamp: Time, mode: str, force: bool = False) -> None:
         c = self.output.counters
-        if c.commands - self._window_start.commands >= self.values["diagnostics_every_commands"]:
-            s = self._window_start
-            window = ValveCounters(c.commands - s.commands, c.saturated - s.saturated,
-                                   c.non_finite - s.non_finite, c.held_closed - s.held_closed)
-            level, message, values = diagnostic_status(c, window, self.output.enabled)
-            self._pub_diag.publish(diagnostics_message(
-                cmd.header.stamp, f"{self.get_name()}: valve output", "boom_roll_valve",
-                level, message, values))
-            self._window_start = ValveCounters(c.commands, c.saturated, c.non_finite,
-                                               c.held_closed)
+        due = c.commands - self._window_start.commands >= self.values["diagnostics_every_commands"]
+        if not (force or due or mode != self.mode):
+            return
+        self.mode = mode
+        s = self._window_start
+        window = ValveCounters(c.commands - s.commands, c.saturated - s.saturated,
+                               c.non_finite - s.non_finite, c.held_closed - s.held_closed)
+        level, message, values = diagnostic_status(self.logic, window, mode, self.state)
+        self._pub_diag.publish(diagnostics_message(
+            stamp, f"{self.get_name()}: valve output", "boom_roll_valve", level, message,
+            values))
+        self._window_start = ValveCounters(c.commands, c.saturated, c.non_finite,
+                                           c.held_closed)
+
+    # --- services -----------------------------------------------------------------------------
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> Any:
         was = self.output.enabled
         self.output.enabled = bool(request.data)
-        if was and not self.output.enabled and self._last_stamp is not None:
-            self._publish_applied(self._last_stamp, 0.0, False, False)
+        if was and not self.output.enabled:
+            self._null_backend()
+            if self._last_stamp is not None:
+                self._publish_applied(self._last_stamp, Decision(0.0, False, False, "disabled"))
         response.success = True
         response.message = (
             "valve output enabled" if self.output.enabled else "valve output disabled (0 V)"
+        )
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_override(self, request: SetBool.Request, response: SetBool.Response) -> Any:
+        self.logic.override = bool(request.data)
+        if not self.logic.override:
+            self._null_backend()  # back to the controller from the next command, 0 V till then
+        response.success = True
+        response.message = (
+            f"operator override on: {self.values['manual_topic']} drives the valve"
+            if self.logic.override else "operator override off: the controller drives the valve"
         )
         self.get_logger().info(response.message)
         return response

@@ -14,6 +14,10 @@ Modes:
 - realtime: a wall-clock timer at the control period samples, publishes and advances with the
   latest applied command, as a plant would.
 
+Injected faults (the scenario's ``faults``, docs/SCENARIOS.md) act in the rig's measurement
+(stuck, spike, no_reading: +Inf on the wire) and here: a height sensor in a ``dropout`` and the
+CylinderState during ``stop_state`` are not published at all.
+
 All physics lives in boom_plant_sim.rig / plant; this file converts and times.
 """
 
@@ -192,14 +196,17 @@ class PlantSimNode(Node):
         left.range = m.height_left_m if m.left_ok else math.inf
         right.header.stamp = stamp
         right.range = m.height_right_m if m.right_ok else math.inf
-        self.pub_left.publish(left)
-        self.pub_right.publish(right)
+        if m.left_sent:  # scenario faults: a dropout publishes nothing
+            self.pub_left.publish(left)
+        if m.right_sent:
+            self.pub_right.publish(right)
         state.header.stamp = stamp
         state.position_m = m.stroke_meas_m
         state.pressure_a_pa = m.pressure_a_meas_pa
         state.pressure_b_pa = m.pressure_b_meas_pa
         state.load_pressure_pa = m.pressure_a_meas_pa - m.pressure_b_meas_pa
-        self.pub_state.publish(state)
+        if m.state_sent:  # stop_state: the cylinder state stops
+            self.pub_state.publish(state)
         if m.k % self.values["platform_every"] == 0:
             pm = PlatformMotion()
             pm.header.stamp = stamp
@@ -219,9 +226,13 @@ class PlantSimNode(Node):
         """Send period k's sample again, unchanged (start-up handshake)."""
         clock, left, right, state, _ = self._msgs
         self.pub_clock.publish(clock)
-        self.pub_left.publish(left)
-        self.pub_right.publish(right)
-        self.pub_state.publish(state)
+        m = self._current
+        if m is None or m.left_sent:
+            self.pub_left.publish(left)
+        if m is None or m.right_sent:
+            self.pub_right.publish(right)
+        if m is None or m.state_sent:
+            self.pub_state.publish(state)
         self.republished += 1
         self._waiting_since = time.perf_counter()
 

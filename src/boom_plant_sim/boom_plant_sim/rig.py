@@ -24,7 +24,11 @@ __all__ = ["RigSample", "SimulatedRig"]
 
 
 class RigSample(NamedTuple):
-    """Everything sampled at t_k (SI units). Heights are NaN while a sensor drops out."""
+    """Everything sampled at t_k (SI units). Heights are NaN while a sensor gives no reading.
+
+    ``left_sent``/``right_sent``/``state_sent`` are False while an injected fault keeps that
+    message from being published (scenario ``faults``: dropout, stop_state).
+    """
 
     k: int
     height_left_m: Any
@@ -42,6 +46,9 @@ class RigSample(NamedTuple):
     stroke_m: Any
     velocity_m_s: Any
     load_pressure_pa: Any
+    left_sent: bool = True
+    right_sent: bool = True
+    state_sent: bool = True
 
 
 class SimulatedRig:
@@ -79,9 +86,16 @@ class SimulatedRig:
         self._heave = signals.heave_m.tolist()
         self._left_ok = signals.left_ok.tolist()
         self._right_ok = signals.right_ok.tolist()
+        self._faults = signals.faults
+        self._zeros = zeros
+        self._last_h: list[Any] = [self._nan_init(zeros), self._nan_init(zeros)]
         self._blk: Any = None
         self._nan = zeros + np.nan if self._batch else float("nan")
         self.k = 0
+
+    @staticmethod
+    def _nan_init(zeros: Any) -> Any:
+        return zeros + np.nan if not isinstance(zeros, float) else float("nan")
 
     @property
     def n_steps(self) -> int:
@@ -117,13 +131,30 @@ class SimulatedRig:
         lok, rok = self._left_ok[k], self._right_ok[k]
         hl = rint((d_left + s_h * row[0]) / q_h) * q_h if lok else self._nan
         hr = rint((d_right + s_h * row[1]) / q_h) * q_h if rok else self._nan
+        sent = (True, True, True)
+        if self._faults is not None:
+            hl, hr, sent = self._apply_faults(k, hl, hr)
         return RigSample(
             k, hl, hr, lok, rok,
             rint((y + s_y * row[2]) / q_y) * q_y,
             rint((pa + s_p * row[3]) / q_p) * q_p,
             rint((pb + s_p * row[4]) / q_p) * q_p,
-            psi_b - target, psi_b, target, self._psi[2 * k], y, st[3], pa - pb,
+            psi_b - target, psi_b, target, self._psi[2 * k], y, st[3], pa - pb, *sent,
         )
+
+    def _apply_faults(self, k: int, hl: Any, hr: Any) -> tuple[Any, Any, tuple[bool, bool, bool]]:
+        """Stuck readings replace, spikes add to the measured heights of period k."""
+        f = self._faults
+        assert f is not None
+        out = [hl, hr]
+        for i in (0, 1):
+            if f.stuck[i][k]:
+                v = float(f.stuck_m[i][k])
+                out[i] = self._last_h[i] if v != v else self._zeros + v  # NaN: frozen
+            else:
+                out[i] = out[i] + float(f.spike_m[i][k])
+                self._last_h[i] = out[i]
+        return out[0], out[1], (bool(f.sent[0][k]), bool(f.sent[1][k]), bool(f.state_sent[k]))
 
     def advance(self, valve_v: Any) -> None:
         """Integrate the plant over [t_k, t_k+1] with valve_v held; k += 1."""

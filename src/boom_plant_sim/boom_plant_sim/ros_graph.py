@@ -4,13 +4,16 @@ ros2 launch is not installable from PyPI, so this is the bring-up command:
 
     boom_graph run     --scenario config/scenarios/paper_tc1.yaml --controller arc [--processes]
     boom_graph compare --scenario config/scenarios/paper_tc1.yaml        (ARC vs PI vs passive)
+    boom_graph run     --scenario ... --record runs/tc1 [--record-topics "/boom/roll ..."]
 
 Nodes: roll_estimator (boom_sensors), setpoint, controller, valve_driver (boom_arc_controller),
 plant_sim (boom_plant_sim); each gets ``--params-file config/<node>.yaml``. By default all five
 run in this process on one rclpy EventsExecutor; ``--processes`` starts each as its own process
 (the console scripts ros2 run would start), stops them all on Ctrl-C and exits non-zero if a
 node dies. The graph runs on its own ROS domain (``--domain-id``, default 77) so that it does
-not meet other graphs on the machine.
+not meet other graphs on the machine. ``--record BAG`` adds the recorder (boom_tools) with
+``config/recorder.yaml``: in one process it is created before the other nodes, so the bag holds
+the run from period 0 (docs/RECORDING.md).
 """
 
 from __future__ import annotations
@@ -60,10 +63,12 @@ class Graph:
         config_dir: Folder with ``<node>.yaml`` parameter files.
         overrides: Per node name, parameter values that replace the file's.
         domain_id: ROS domain of the private context.
+        recorder: Parameter overrides of a boom_tools recorder node created first (with
+            ``config_dir/recorder.yaml``), or None for no recorder.
     """
 
     def __init__(self, config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None,
-                 domain_id: int = 77) -> None:
+                 domain_id: int = 77, recorder: dict[str, Any] | None = None) -> None:
         import importlib
 
         from rclpy.experimental import EventsExecutor
@@ -72,7 +77,15 @@ class Graph:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.nodes: dict[str, Any] = {}
+        self.recorder: Any = None
         try:
+            if recorder is not None:
+                from boom_tools.recorder_node import RecorderNode
+
+                self.recorder = RecorderNode(
+                    context=self.context,
+                    cli_args=["--ros-args", "--params-file", str(config_dir / "recorder.yaml")],
+                    parameter_overrides=[Parameter(k, value=v) for k, v in recorder.items()])
             for name, module, cls in NODES:
                 node_cls = getattr(importlib.import_module(module), cls)
                 params = [Parameter(k, value=v) for k, v in (overrides or {}).get(name, {}).items()]
@@ -84,6 +97,8 @@ class Graph:
             self.executor = EventsExecutor(context=self.context)
             for n in self.nodes.values():
                 self.executor.add_node(n)
+            if self.recorder is not None:
+                self.executor.add_node(self.recorder)
         except BaseException:
             self.close()
             raise
@@ -101,10 +116,29 @@ class Graph:
             self.executor.spin_once(timeout_sec=0.1)
         raise RuntimeError(f"graph did not reach its condition within {max_spins} spins")
 
+    def drain_recorder(self, max_spins: int = 200) -> None:
+        """After the run, let the recorder catch up (no-op without a recorder).
+
+        Spins until the recorder has the nodes' parameters and no message came in during the
+        last spin (0.05 s), at most `max_spins` spins.
+        """
+        rec = self.recorder
+        if rec is None:
+            return
+        last = -1
+        for _ in range(max_spins):
+            now = sum(rec.counters.received.values())
+            if now == last and all(f.done for f in rec._fetches):
+                return
+            last = now
+            self.executor.spin_once(timeout_sec=0.05)
+
     def close(self) -> None:
-        """Destroy the nodes and shut the context down."""
+        """Destroy the nodes (the recorder last: it closes its bag) and shut the context down."""
         for n in getattr(self, "nodes", {}).values():
             n.destroy_node()
+        if getattr(self, "recorder", None) is not None:
+            self.recorder.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
 
@@ -121,17 +155,18 @@ def run_in_process(
     scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
     domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
     progress: bool = False, extra_params: dict[str, dict[str, Any]] | None = None,
-    max_wall_s: float | None = None,
+    max_wall_s: float | None = None, record: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """All nodes in this process on one EventsExecutor; returns the plant's metrics.
 
     ``max_wall_s`` bounds the run (default: 60 s plus 20x the simulated duration); past it the
-    run fails with RuntimeError instead of hanging.
+    run fails with RuntimeError instead of hanging. ``record``: recorder parameter overrides
+    (e.g. ``{"bag": "runs/r1"}``) to record the run, None for no recording.
     """
     graph = Graph(config_dir, _merge({"controller": {"controller": controller},
                                       "plant_sim": _plant_overrides(scenario, duration_s,
                                                                     metrics_out, mode)},
-                                     extra_params), domain_id)
+                                     extra_params), domain_id, recorder=record)
     try:
         plant = graph.plant
         last = start = time.perf_counter()
@@ -150,6 +185,7 @@ def run_in_process(
             sys.stderr.write("\r" + " " * 40 + "\r")
         if plant.failed:
             raise RuntimeError(plant.failed)
+        graph.drain_recorder()
         return dict(plant.metrics())
     finally:
         graph.close()
@@ -170,9 +206,14 @@ def _rss_mb(pid: int) -> float:
 def run_in_processes(
     scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
     domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
-    extra_params: dict[str, dict[str, Any]] | None = None,
+    extra_params: dict[str, dict[str, Any]] | None = None, record: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Each node in its own process, as ros2 run would start it; returns the plant's metrics."""
+    """Each node in its own process, as ros2 run would start it; returns the plant's metrics.
+
+    With ``record`` (recorder parameter overrides) the recorder is started first and stopped
+    (SIGINT, it closes its bag) after the plant; DDS discovery between processes is not
+    waited for, so the bag may miss the first periods (docs/RECORDING.md).
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     with tempfile.TemporaryDirectory() as tmp:
         out = metrics_out or str(Path(tmp) / "metrics.json")
@@ -180,8 +221,12 @@ def run_in_processes(
                         "plant_sim": _plant_overrides(scenario, duration_s, out, mode)},
                        extra_params)
         procs: dict[str, subprocess.Popen[bytes]] = {}
+        nodes = list(NODES)
+        if record is not None:
+            nodes.insert(0, ("recorder", "boom_tools.recorder_node", "RecorderNode"))
+            extra = _merge(extra, {"recorder": record})
         try:
-            for name, module, _ in NODES:
+            for name, module, _ in nodes:
                 cmd = [sys.executable, "-m", module, "--ros-args", "--params-file",
                        str(config_dir / f"{name}.yaml")]
                 for k, v in extra.get(name, {}).items():
@@ -193,7 +238,7 @@ def run_in_processes(
                 for name, p in procs.items():
                     if p.poll() is None:
                         rss[name] = max(rss.get(name, 0.0), _rss_mb(p.pid))
-                    if name != "plant_sim" and p.poll() is not None:
+                    if name not in ("plant_sim", "recorder") and p.poll() is not None:
                         raise RuntimeError(f"node {name} exited with status {p.returncode}")
                 time.sleep(0.2)  # supervising child processes, not synchronising data
             if plant.returncode != 0:
@@ -241,6 +286,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.add_argument("--processes", action="store_true", help="one process per node")
         p.add_argument("--domain-id", type=int, default=77)
         p.add_argument("--out", default=None, help="write metrics JSON files here")
+        if name == "run":
+            p.add_argument("--record", metavar="BAG", default=None,
+                           help="record the run into this rosbag2 bag (boom_tools recorder, "
+                                "config/recorder.yaml; docs/RECORDING.md)")
+            p.add_argument("--record-topics", default=None, metavar="TOPICS",
+                           help="topics to record, separated by spaces (default: the "
+                                "recorder's 'topics' parameter, all topics of the graph)")
     args = ap.parse_args(argv)
     controllers = CONTROLLER_NAMES if args.command == "compare" else (args.controller,)
     config_dir = Path(args.config_dir)
@@ -248,16 +300,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"boom_graph: error: {config_dir}/plant_sim.yaml not found (--config-dir)",
               file=sys.stderr)
         return 2
+    record: dict[str, Any] | None = None
+    if getattr(args, "record", None):
+        record = {"bag": str(Path(args.record).resolve())}
+        if args.record_topics:
+            record["topics"] = args.record_topics
+    elif getattr(args, "record_topics", None):
+        print("boom_graph: error: --record-topics needs --record BAG", file=sys.stderr)
+        return 2
     rows = []
     try:
         for c in controllers:
             out = str(Path(args.out) / f"{c}.json") if args.out else ""
             if args.processes:
                 m = run_in_processes(args.scenario, c, config_dir, args.duration_s,
-                                     args.domain_id, args.mode, out)
+                                     args.domain_id, args.mode, out, record=record)
             else:
                 m = run_in_process(args.scenario, c, config_dir, args.duration_s,
-                                   args.domain_id, args.mode, out, progress=sys.stderr.isatty())
+                                   args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
+                                   record=record)
             m["controller"] = c
             rows.append(m)
     except KeyboardInterrupt:

@@ -50,6 +50,7 @@ __all__ = [
     "DEFAULT_METRICS_CYCLES",
     "DEFAULT_METRICS_WINDOW_S",
     "DOF_NAMES",
+    "FAULT_KINDS",
     "LIMIT_CHECK_STEP_S",
     "MAX_DURATION_S",
     "PLANT_SCALE_NAMES",
@@ -61,6 +62,7 @@ __all__ = [
     "ROTATION_DOFS",
     "TRANSLATION_DOFS",
     "Dropout",
+    "Fault",
     "MetricsWindow",
     "PlatformMotion",
     "Scenario",
@@ -136,6 +138,15 @@ _PROFILE_KINDS: Final = ("zero", "sine", "paper_tc2", "multisine", "iso8608", "c
 _PAPER_TC2_MAX_FREQUENCY_HZ: Final = PLATFORM_BAND_HZ[1] / 5.0
 _MULTISINE_MAX_COMPONENTS: Final = 100
 _MAX_DROPOUTS: Final = 1000
+_MAX_FAULTS: Final = 1000
+_FAULT_TARGETS: Final = ("left", "right", "state")
+_STUCK_VALUE_LIMIT_M: Final = 100.0
+_SPIKE_AMPLITUDE_LIMIT_M: Final = 10.0
+
+FAULT_KINDS: Final = ("dropout", "no_reading", "stuck", "spike", "stop_state")
+"""Injected faults (docs/SCENARIOS.md, faults): a height sensor publishes nothing (dropout),
+publishes +Inf (no_reading), repeats one value (stuck), or adds a spike train (spike); the
+plant's CylinderState stops (stop_state)."""
 _ISO_SPEED_RANGE_MPS: Final = (0.5, 15.0)
 _ISO_TRACK_RANGE_M: Final = (0.5, 30.0)
 _UNIT_SUFFIXES: Final = ("_deg", "_m", "_rad", "_mm", "_cm", "_mrad")
@@ -320,6 +331,53 @@ class Dropout:
 
 
 @dataclass(frozen=True)
+class Fault:
+    """One injected fault (the scenario's ``faults`` list; docs/SCENARIOS.md).
+
+    Attributes:
+        kind: One of :data:`FAULT_KINDS`.
+        sensor: ``"left"`` or ``"right"`` (height sensor faults), ``"state"`` (stop_state).
+        start_s: Start, s from the start of the run (>= 0).
+        duration_s: Length, s (> 0); the fault is active on [start_s, start_s + duration_s).
+        value_m: stuck: the reading it is stuck at, m; None: frozen at its last reading.
+        amplitude_m: spike: added to the reading during each spike, m (signed, non-zero).
+        period_s: spike: time from one spike's start to the next, s.
+        width_s: spike: length of each spike, s; 0 = one control period.
+    """
+
+    kind: str
+    sensor: str
+    start_s: float
+    duration_s: float
+    value_m: float | None = None
+    amplitude_m: float = 0.0
+    period_s: float = 0.0
+    width_s: float = 0.0
+
+    @property
+    def end_s(self) -> float:
+        """End of the fault, s (exclusive)."""
+        return self.start_s + self.duration_s
+
+    def active(self, t_s: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+        """True where ``start_s <= t < end_s``."""
+        t = np.asarray(t_s, dtype=np.float64)
+        return (t >= self.start_s) & (t < self.end_s)
+
+    def spike_mask(self, t_s: npt.ArrayLike, control_period_s: float) -> npt.NDArray[np.bool_]:
+        """spike: True in the periods that carry a spike (each at least one period long).
+
+        Spike j covers [start_s + j period_s, start_s + j period_s + width), width = width_s
+        or one control period when width_s is 0; times are matched on the control grid with
+        a half-period tolerance so that rounding does not drop a spike.
+        """
+        t = np.asarray(t_s, dtype=np.float64)
+        width = self.width_s if self.width_s > 0.0 else control_period_s
+        phase = (t - self.start_s + 0.5 * control_period_s) % self.period_s
+        return self.active(t) & (phase < width)
+
+
+@dataclass(frozen=True)
 class SensorConfig:
     """Imperfections of the simulated sensors.
 
@@ -475,6 +533,8 @@ class Scenario:
         sensors: Sensor imperfections.
         metrics: Metrics window.
         description: Free text.
+        faults: Injected faults (sensor dropouts, stuck readings, spikes, a stopped
+            cylinder state), in file order.
     """
 
     name: str
@@ -487,6 +547,7 @@ class Scenario:
     sensors: SensorConfig
     metrics: MetricsWindow
     description: str = ""
+    faults: tuple[Fault, ...] = ()
 
     def metrics_interval_s(self) -> tuple[float, float]:
         """Return ``metrics.resolve(duration_s)``: the metrics interval in s."""
@@ -523,6 +584,8 @@ class Scenario:
         scaled = {k: v for k, v in self.plant_scales.items() if v != 1.0}
         lines.append(f"  plant (truth/nominal): {scaled or 'nominal'}")
         lines.append(f"  metrics window: {start:g}-{end:g} s")
+        for f in self.faults:
+            lines.append(f"  fault: {f.kind} on {f.sensor}, {f.start_s:g}-{f.end_s:g} s")
         return "\n".join(lines)
 
 
@@ -1080,6 +1143,66 @@ class _Parser:
         values["dropouts"] = tuple(dropouts)
         return SensorConfig(**values)
 
+    def faults(self, raw: object, duration_s: float, control_period_s: float) -> tuple[Fault, ...]:
+        """Parse the ``faults`` list (docs/SCENARIOS.md)."""
+        if raw is None:
+            return ()
+        if not isinstance(raw, list):
+            self.fail("faults", f"expected a list of faults, got {_kind_of(raw)}")
+        if len(raw) > _MAX_FAULTS:
+            self.fail("faults", f"has {len(raw)} entries; allowed: at most {_MAX_FAULTS}")
+        common = ["kind", "sensor", "start_s", "duration_s"]
+        extra = {
+            "dropout": [], "no_reading": [], "stop_state": [],
+            "stuck": ["value_m"], "spike": ["amplitude_m", "period_s", "width_s"],
+        }
+        required = {"spike": ["amplitude_m", "period_s"]}
+        out: list[Fault] = []
+        for i, item in enumerate(raw):
+            fpath = f"faults[{i}]"
+            f = self.mapping(item, fpath)
+            if "kind" not in f:
+                self.fail(_join(fpath, "kind"),
+                          f"is required; allowed: one of {', '.join(FAULT_KINDS)}")
+            kind = self.string(f["kind"], _join(fpath, "kind"), choices=FAULT_KINDS)
+            self.check_keys(f, fpath, common + extra[kind], common + required.get(kind, []))
+            targets = ("state",) if kind == "stop_state" else _SENSOR_NAMES
+            sensor = self.string(f["sensor"], _join(fpath, "sensor"), choices=targets)
+            start = self.number(
+                f["start_s"], _join(fpath, "start_s"), lo=0.0, hi=duration_s, hi_open=True,
+                unit="s", why="within the run",
+            )
+            length = self.number(
+                f["duration_s"], _join(fpath, "duration_s"), lo=0.0, lo_open=True,
+                hi=duration_s - start, unit="s", why="the fault must end within the run",
+            )
+            value: float | None = None
+            amplitude = period = width = 0.0
+            if kind == "stuck" and f.get("value_m") is not None:
+                value = self.number(
+                    f["value_m"], _join(fpath, "value_m"), lo=-_STUCK_VALUE_LIMIT_M,
+                    hi=_STUCK_VALUE_LIMIT_M, unit="m",
+                    why="any reading a faulty sensor could send; omit it to freeze the last one",
+                )
+            if kind == "spike":
+                amplitude = self.number(
+                    f["amplitude_m"], _join(fpath, "amplitude_m"), lo=-_SPIKE_AMPLITUDE_LIMIT_M,
+                    hi=_SPIKE_AMPLITUDE_LIMIT_M, unit="m", why="signed, added to the reading",
+                )
+                if amplitude == 0.0:
+                    self.fail(_join(fpath, "amplitude_m"),
+                              "0 is not a spike; allowed: a non-zero number from -10 to 10 m")
+                period = self.number(
+                    f["period_s"], _join(fpath, "period_s"), lo=control_period_s,
+                    hi=duration_s, unit="s", why="from the control period to the run's length",
+                )
+                width = self.number(
+                    f.get("width_s", 0.0), _join(fpath, "width_s"), lo=0.0, hi=period,
+                    hi_open=True, unit="s", why="shorter than period_s; 0 = one control period",
+                )
+            out.append(Fault(kind, sensor, start, length, value, amplitude, period, width))
+        return tuple(out)
+
     def metrics(
         self,
         section: Mapping[str, Any] | None,
@@ -1170,6 +1293,7 @@ class _Parser:
                 "plant",
                 "sensors",
                 "metrics",
+                "faults",
             ],
             ["duration_s"],
         )
@@ -1213,6 +1337,7 @@ class _Parser:
             sensors=sensors,
             metrics=metrics,
             description=description,
+            faults=self.faults(m.get("faults"), duration, period),
         )
         n = math.ceil(duration / LIMIT_CHECK_STEP_S) + 1
         grid = np.linspace(0.0, duration, n)

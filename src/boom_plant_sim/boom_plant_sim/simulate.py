@@ -31,14 +31,16 @@ from boom_arc_controller.setpoint import SetpointConfig, SetpointGenerator
 
 from .plant import PlantParams
 from .rig import SimulatedRig
-from .scenario import Scenario, SensorConfig
+from .scenario import Fault, Scenario, SensorConfig
 from .sensors import SensorLayout
 
 __all__ = [
     "ControlConfig",
+    "FaultSignals",
     "InputSignals",
     "RunResult",
     "Trace",
+    "fault_signals",
     "input_signals",
     "run_loop",
     "simulate",
@@ -78,6 +80,57 @@ class InputSignals:
     heave_m: np.ndarray
     left_ok: np.ndarray
     right_ok: np.ndarray
+    faults: FaultSignals | None = None
+    """Per-period fault masks (None: the scenario injects no fault)."""
+
+
+@dataclass(frozen=True)
+class FaultSignals:
+    """The scenario's injected faults on the control grid, one entry per period.
+
+    Per height sensor (index 0 left, 1 right): ``sent`` False where its message is not
+    published (dropout), ``stuck`` True where the reading is replaced by ``stuck_m`` (NaN:
+    frozen at the sensor's last reading), ``spike_m`` added to the reading. ``state_sent``
+    False where the plant's CylinderState is not published (stop_state). Readings that are
+    not sent, and no_reading periods, are also cleared in InputSignals.left_ok / right_ok.
+    """
+
+    sent: tuple[np.ndarray, np.ndarray]
+    stuck: tuple[np.ndarray, np.ndarray]
+    stuck_m: tuple[np.ndarray, np.ndarray]
+    spike_m: tuple[np.ndarray, np.ndarray]
+    state_sent: np.ndarray
+
+
+def fault_signals(
+    faults: Sequence[Fault], t_s: np.ndarray, dt_s: float, ok: tuple[np.ndarray, np.ndarray]
+) -> FaultSignals | None:
+    """Apply ``faults`` to the grid ``t_s``; clears ``ok`` (in place) where no reading goes out."""
+    if not faults:
+        return None
+    n = t_s.size
+    sent = (np.ones(n, dtype=bool), np.ones(n, dtype=bool))
+    stuck = (np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+    stuck_m = (np.full(n, np.nan), np.full(n, np.nan))
+    spike_m = (np.zeros(n), np.zeros(n))
+    state_sent = np.ones(n, dtype=bool)
+    for f in faults:
+        sel = f.active(t_s)
+        if f.kind == "stop_state":
+            state_sent[sel] = False
+            continue
+        i = 0 if f.sensor == "left" else 1
+        if f.kind == "dropout":
+            sent[i][sel] = False
+            ok[i][sel] = False
+        elif f.kind == "no_reading":
+            ok[i][sel] = False
+        elif f.kind == "stuck":
+            stuck[i][sel] = True
+            stuck_m[i][sel] = np.nan if f.value_m is None else f.value_m
+        else:  # spike
+            spike_m[i][f.spike_mask(t_s, dt_s)] += f.amplitude_m
+    return FaultSignals(sent, stuck, stuck_m, spike_m, state_sent)
 
 
 def input_signals(scenario: Scenario, duration_s: float | None = None) -> InputSignals:
@@ -95,9 +148,10 @@ def input_signals(scenario: Scenario, duration_s: float | None = None) -> InputS
     for d in scenario.sensors.dropouts:
         sel = (t >= d.start_s) & (t < d.start_s + d.duration_s)
         (left_ok if d.sensor == "left" else right_ok)[sel] = False
+    faults = fault_signals(scenario.faults, t, dt, (left_ok, right_ok))
     return InputSignals(
         dt, n, np.asarray(roll, float), np.asarray(droll, float), np.asarray(target, float),
-        np.asarray(heave, float), left_ok, right_ok,
+        np.asarray(heave, float), left_ok, right_ok, faults,
     )
 
 

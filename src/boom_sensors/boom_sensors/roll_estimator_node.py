@@ -1,176 +1,190 @@
-"""roll_estimator: boom roll to the target from the two height sensors (paper eq. 1).
+"""roll_estimator: boom roll to the target from N >= 2 height sensors, with sensor health.
 
-Subscribes ``/boom/height/left`` and ``/boom/height/right`` (sensor_msgs/Range), pairs the two
-readings that carry the same ``header.stamp`` (lockstep: both arrive every control period with
-equal stamps) and publishes ``/boom/roll`` (boom_msgs/RollEstimate, same stamp, frame "boom"):
+Subscribes one sensor_msgs/Range topic per sensor (``sensor_topic_prefix`` + name; defaults
+``/boom/height/left`` and ``/boom/height/right``), gathers the readings of one control period
+(equal ``header.stamp``; `boom_sensors.stamp_pairing.LiveSlotPairer`, which also completes a
+period without a sensor that went silent) and publishes ``/boom/roll`` (boom_msgs/RollEstimate,
+same stamp, frame "boom").
 
-    roll_rad = atan((h_left − h_right) / (left_position_m − right_position_m))
+Every reading is classified (`boom_sensors.sensor_health`: no communication, no reading, out of
+range, stuck, spike, invalid frame or stamp); the roll is the least-squares slope through the
+good sensors (paper eq. 1 for two: atan((h_left − h_right)/D_L)). With fewer than two good
+sensors the last good roll is held (``held_for_s``) and stays valid for ``hold_max_s``; then
+``valid = False``, which tells the controller to hold the valve at null. Nothing published is
+NaN.
 
-via `boom_sensors.roll_estimation.roll_from_two_heights`. A reading is invalid when it is not
-finite or outside [min_range, max_range] of its Range message (REP-117: ±Inf and NaN mean no
-valid reading). Then the estimate holds the last good roll with ``valid = False`` and
-``sensor_valid`` showing which sensor failed; nothing published is ever NaN. Every
-``diagnostics_every_pairs`` pairs a DiagnosticStatus with the counts goes to ``/diagnostics``
-(counted, not timed, so that lockstep runs stay deterministic).
+/diagnostics: one DiagnosticStatus per sensor (class, counts per class) and one for the
+estimate (fresh / held / invalid), every ``diagnostics_every_pairs`` periods and whenever a
+sensor's class or the estimate's state changes (both counted in periods, so lockstep runs stay
+deterministic).
 
-Pairing is boom_sensors.stamp_pairing.StampPairer, shared by the lockstep chain: a reading of
-the last completed period that arrives again (the plant resends its first sample until the
-chain answers) republishes the cached estimate instead of computing it again. The validity and
-hold logic are the pure functions and classes below; the node only converts messages.
+Lockstep start-up: a repeat of the last completed period republishes the cached estimate.
 """
 
 from __future__ import annotations
 
+import re
 import sys
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
-from boom_sensors.roll_estimation import (
-    Reading,
-    RollSample,
-    RollTracker,
-    reading_valid,
+from boom_sensors.ros_params import ParameterError, declare_schema, run_node
+from boom_sensors.schema import Param, Schema, topic_name_problem
+from boom_sensors.sensor_health import (
+    EstimateSample,
+    HealthConfig,
+    HealthEstimator,
+    RawReading,
+    diagnostic_reports,
 )
-from boom_sensors.ros_params import (
-    ParameterError,
-    declare_schema,
-    diagnostics_message,
-    run_node,
-)
-from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
-from boom_sensors.stamp_pairing import StampPairer, stamp_ns
+from boom_sensors.stamp_pairing import LiveSlotPairer, stamp_ns
 
 __all__ = [
     "FRAME_ID",
+    "MAX_SENSORS",
     "QOS",
     "SCHEMA",
-    "PairCounters",
-    "Reading",
     "RollEstimatorNode",
-    "RollSample",
-    "RollTracker",
-    "diagnostic_status",
+    "health_config",
     "main",
-    "reading_from_range",
-    "reading_valid",
+    "raw_reading",
+    "sensor_names",
 ]
+
+MAX_SENSORS = 16
+"""Most sensors on one boom (commercial systems carry 2 to 7; oversized lists are refused)."""
+_NAME = re.compile(r"[a-z][a-z0-9_]{0,31}")
+
+
+def sensor_names(text: str) -> list[str]:
+    """'left,right' → ['left', 'right'] (spaces around commas are allowed)."""
+    return [n.strip() for n in text.split(",")]
+
+
+def _check_sensors(v: Mapping[str, Any]) -> str | None:
+    names = sensor_names(v["sensor_names"])
+    bad = [n for n in names if not _NAME.fullmatch(n)]
+    if bad:
+        return (f"sensor_names = {v['sensor_names']!r}: {bad[0]!r} is not a sensor name; allowed: "
+                "comma-separated names of lower-case letters, digits and '_', starting with a "
+                "letter, at most 32 characters")
+    if not 2 <= len(names) <= MAX_SENSORS:
+        return (f"sensor_names = {v['sensor_names']!r}: {len(names)} sensors; allowed: 2 to "
+                f"{MAX_SENSORS}")
+    if len(set(names)) != len(names):
+        return f"sensor_names = {v['sensor_names']!r}: names must differ"
+    pos = v["sensor_positions_m"]
+    if len(pos) != len(names):
+        return (f"sensor_positions_m = {list(pos)!r}: {len(pos)} positions for {len(names)} "
+                f"sensor_names; allowed: one position per name")
+    if len(set(pos)) != len(pos):
+        return f"sensor_positions_m = {list(pos)!r}: two sensors share a position; must differ"
+    for n in names:
+        topic = v["sensor_topic_prefix"] + n
+        problem = topic_name_problem(topic)
+        if problem is not None:
+            return f"sensor_topic_prefix = {v['sensor_topic_prefix']!r}: topic {topic!r}: {problem}"
+    problem = topic_name_problem(v["output_topic"])
+    if problem is not None:
+        return f"output_topic = {v['output_topic']!r}: not a valid topic name: {problem}"
+    if v["min_height_m"] >= v["max_height_m"]:
+        return (f"min_height_m = {v['min_height_m']!r}, max_height_m = {v['max_height_m']!r}: "
+                "min_height_m must be less than max_height_m")
+    return None
+
 
 SCHEMA = Schema(
     node="roll_estimator",
     params=(
-        Param(
-            "left_position_m",
-            13.0,
-            "Lateral position of the left height sensor from the boom centre, +y left",
-            unit="m",
-            min=-50.0,
-            max=50.0,
-        ),
-        Param(
-            "right_position_m",
-            -13.0,
-            "Lateral position of the right height sensor from the boom centre, +y left",
-            unit="m",
-            min=-50.0,
-            max=50.0,
-        ),
-        Param("left_topic", "/boom/height/left", "Left sensor input (sensor_msgs/Range)",
-              read_only=True),
-        Param("right_topic", "/boom/height/right", "Right sensor input (sensor_msgs/Range)",
-              read_only=True),
+        Param("sensor_names", "left,right",
+              "Height sensors, comma-separated (a string: the schema has no string arrays); "
+              "each subscribes sensor_topic_prefix + name and expects frame sensor_frame_prefix "
+              "+ name", read_only=True),
+        Param("sensor_positions_m", (13.0, -13.0),
+              "Lateral position of each sensor from the boom centre, +y left, in sensor_names "
+              "order (13 m: 1 m in from the tips of the 28 m boom, docs/MODEL.md)",
+              unit="m", min=-50.0, max=50.0),
+        Param("sensor_topic_prefix", "/boom/height/", "Sensor input topic = this + name "
+              "(sensor_msgs/Range)", read_only=True),
+        Param("sensor_frame_prefix", "boom_height_", "Expected header.frame_id = this + name; "
+              "another frame is INVALID", read_only=True),
         Param("output_topic", "/boom/roll", "Roll estimate output (boom_msgs/RollEstimate)",
               read_only=True),
-        Param(
-            "diagnostics_every_pairs",
-            2000,
-            "Publish a DiagnosticStatus on /diagnostics every N processed pairs",
-            min=1,
-            max=1_000_000_000,
-        ),
+        Param("diagnostics_every_pairs", 2000,
+              "Publish the DiagnosticStatus reports every N periods (and on every change)",
+              min=1, max=1_000_000_000),
+        Param("sensor_timeout_s", 0.01, "No message from a sensor for longer than this: "
+              "NO_COMMUNICATION; shorter gaps reuse its last good reading (20 periods at 2 kHz; "
+              "the lasers update at the control rate, a 100 Hz sensor needs >= 0.01)",
+              unit="s", min=0.0, max=10.0),
+        Param("hold_max_s", 0.2, "Longest hold of the last good roll; then valid = false and "
+              "the controller holds the valve at null (docs/SAFETY.md: about 0.4 deg of target "
+              "roll at the 1.9 deg/s of test 1)", unit="s", min=0.0, max=10.0),
+        Param("min_height_m", 0.05, "Lowest plausible reading: below it OUT_OF_RANGE (the "
+              "laser's near limit)", unit="m", min=0.0, max=100.0),
+        Param("max_height_m", 4.0, "Highest plausible reading: above it OUT_OF_RANGE (above "
+              "the highest working position of a sprayer boom, about 2.5 m, with margin)",
+              unit="m", min=0.0, max=100.0),
+        Param("height_noise_std_m", 0.5e-3, "Noise sigma of a working height sensor (Banner "
+              "LTF12 repeatability 1 mm as 2 sigma): sets the spike allowance",
+              unit="m", min=0.0, max=0.1),
+        Param("max_roll_rate_rad_s", 1.0, "Fastest possible boom roll relative to the target "
+              "(2x the 0.42 rad/s of a 10 deg platform roll at the 0.225 Hz suspension mode): "
+              "a faster jump is a SPIKE", unit="rad/s", min=0.0, max=100.0, exclusive_min=True),
+        Param("max_height_rate_m_s", 1.0, "Fastest possible common height change (boom or "
+              "target heave) allowed by the spike test", unit="m/s", min=0.0, max=100.0),
+        Param("stuck_time_s", 0.1, "Within stuck_band_m of one value for longer than this: "
+              "STUCK; 0 = off (needed for a noise-free sensor; docs/SAFETY.md)",
+              unit="s", min=0.0, max=100.0),
+        Param("stuck_band_m", 1e-4, "Band of 'the same value' for STUCK, and the quantisation "
+              "allowance of the spike test (one 0.1 mm step of the simulated laser)",
+              unit="m", min=0.0, max=0.1),
+        Param("outlier_residual_m", 0.05, "With 3 or more good sensors, a line-fit residual "
+              "beyond this is a SPIKE (a tenth of the 0.5 m nozzle height)",
+              unit="m", min=0.0, max=10.0, exclusive_min=True),
+        Param("stamp_future_tolerance_s", 0.02, "A stamp further ahead of the node clock is "
+              "INVALID (clock offsets between computers, 40 periods)",
+              unit="s", min=0.0, max=10.0),
+        Param("stamp_max_age_s", 0.2, "A stamp further behind the node clock is INVALID "
+              "(transport delay allowance)", unit="s", min=0.0, max=100.0),
+        Param("pairing_timeout_s", 0.25, "Wall time a period waits for a silent sensor before "
+              "it completes without it (must stay below plant_sim's lockstep_timeout_s, 1 s)",
+              unit="s", min=0.001, max=10.0),
     ),
-    cross_checks=(
-        greater_than(
-            "left_position_m",
-            "right_position_m",
-            "the sensor spacing left - right must be positive; +y is left",
-        ),
-        valid_topic_names("left_topic", "right_topic", "output_topic"),
-    ),
+    cross_checks=(_check_sensors,),
 )
 
 QOS = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
 )
 FRAME_ID = "boom"
-LEFT, RIGHT = 0, 1
 
 
-# --- pure parts --------------------------------------------------------------------------------
+def health_config(values: Mapping[str, Any]) -> HealthConfig:
+    """The HealthConfig of a full set of parameter values."""
+    names = (
+        "sensor_timeout_s", "hold_max_s", "min_height_m", "max_height_m", "height_noise_std_m",
+        "max_roll_rate_rad_s", "max_height_rate_m_s", "stuck_time_s", "stuck_band_m",
+        "outlier_residual_m", "stamp_future_tolerance_s", "stamp_max_age_s",
+    )
+    return HealthConfig(**{n: float(values[n]) for n in names})
 
 
-def reading_from_range(msg: Any) -> Reading:
-    """sensor_msgs/Range → Reading."""
-    h = float(msg.range)
-    return Reading(h, reading_valid(h, float(msg.min_range), float(msg.max_range)))
-
-
-@dataclass
-class PairCounters:
-    """Counts for /diagnostics: pairs in total and since the last report."""
-
-    pairs: int = 0
-    invalid: int = 0
-    left_invalid: int = 0
-    right_invalid: int = 0
-    window_pairs: int = 0
-    window_invalid: int = 0
-
-    def count(self, sample: RollSample) -> None:
-        """Count one processed pair."""
-        self.pairs += 1
-        self.window_pairs += 1
-        if not sample.valid:
-            self.invalid += 1
-            self.window_invalid += 1
-        self.left_invalid += not sample.sensor_valid[0]
-        self.right_invalid += not sample.sensor_valid[1]
-
-
-def diagnostic_status(
-    counters: PairCounters, dropped: int, repeats: int
-) -> tuple[int, str, dict[str, int]]:
-    """(level, message, key → value) of a diagnostics report.
-
-    The level is DiagnosticStatus's (0 OK, 1 WARN, 2 ERROR): WARN when some pairs since the
-    last report were invalid, ERROR when all were.
-    """
-    w, bad = counters.window_pairs, counters.window_invalid
-    level = 0 if bad == 0 else (2 if bad == w else 1)
-    message = f"{bad} of the last {w} pairs invalid" if bad else f"last {w} pairs valid"
-    values = {
-        "pairs": counters.pairs,
-        "pairs_valid": counters.pairs - counters.invalid,
-        "pairs_invalid": counters.invalid,
-        "left_invalid": counters.left_invalid,
-        "right_invalid": counters.right_invalid,
-        "unpaired_dropped": dropped,
-        "repeats_republished": repeats,
-    }
-    return level, message, values
-
-
-# --- the node ----------------------------------------------------------------------------------
+def raw_reading(msg: Any, expected_frame: str) -> RawReading:
+    """sensor_msgs/Range → RawReading."""
+    return RawReading(float(msg.range), float(msg.min_range), float(msg.max_range),
+                      msg.header.frame_id == expected_frame, stamp_ns(msg))
 
 
 class RollEstimatorNode(Node):
-    """Thin rclpy wrapper: Range messages in, RollEstimate out.
+    """Thin rclpy wrapper: Range messages in, RollEstimate and /diagnostics out.
 
     Args:
         **kwargs: Passed to rclpy.node.Node (context, cli_args, parameter_overrides, ...).
@@ -186,63 +200,87 @@ class RollEstimatorNode(Node):
         except ParameterError:
             self.destroy_node()
             raise
-        self.tracker = RollTracker()
-        self.pairer = StampPairer(2, self._on_pair, self._republish)
-        self.counters = PairCounters()
-        self._last: RollEstimate | None = None
         v = self.values
+        self.names = sensor_names(v["sensor_names"])
+        self.frames = [v["sensor_frame_prefix"] + n for n in self.names]
+        self.estimator = HealthEstimator(len(self.names), health_config(v))
+        self.pairer = LiveSlotPairer(len(self.names), self._on_period, self._republish,
+                                     timeout_s=v["pairing_timeout_s"])
+        self._last: RollEstimate | None = None
+        self._last_state: tuple[Any, ...] | None = None
         self._pub = self.create_publisher(RollEstimate, v["output_topic"], QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Range, v["left_topic"], self._on_left, QOS)
-        self.create_subscription(Range, v["right_topic"], self._on_right, QOS)
+        for i, n in enumerate(self.names):
+            self.create_subscription(Range, v["sensor_topic_prefix"] + n, self._receiver(i), QOS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(v["pairing_timeout_s"] / 4.0, self.pairer.check_timeout, clock=steady)
+
+    def _receiver(self, slot: int) -> Callable[[Range], None]:
+        def receive(msg: Range) -> None:
+            self.pairer.put(slot, msg)
+
+        return receive
 
     def _apply(self, values: dict[str, Any]) -> None:
-        if (values["left_position_m"], values["right_position_m"]) != (
-            self.values["left_position_m"],
-            self.values["right_position_m"],
-        ):
-            self.tracker.reset_rate()  # no rate spike from a changed spacing
+        if values["sensor_positions_m"] != self.values["sensor_positions_m"]:
+            self.estimator.reset_rate()  # no rate spike from a changed spacing
+        self.estimator.config = health_config(values)
+        self.pairer.timeout_s = values["pairing_timeout_s"]
         self.values = values
-
-    def _on_left(self, msg: Range) -> None:
-        self.pairer.put(LEFT, msg)
-
-    def _on_right(self, msg: Range) -> None:
-        self.pairer.put(RIGHT, msg)
 
     def _republish(self) -> None:
         if self._last is not None:
             self._pub.publish(self._last)
 
-    def _on_pair(self, left: Range, right: Range) -> None:
+    def _on_period(self, t_ns: int, msgs: list[Any]) -> None:
         v = self.values
-        positions = (v["left_position_m"], v["right_position_m"])
-        t_ns = stamp_ns(left)
-        sample = self.tracker.step(
-            t_ns, reading_from_range(left), reading_from_range(right), *positions
-        )
+        positions = v["sensor_positions_m"]
+        readings = [None if m is None else raw_reading(m, f)
+                    for m, f in zip(msgs, self.frames, strict=True)]
+        clock_ns = self.get_clock().now().nanoseconds
+        sample = self.estimator.step(t_ns, readings, positions, clock_ns)
+        stamp = next(m for m in msgs if m is not None).header.stamp
         out = RollEstimate()
-        out.header.stamp = left.header.stamp
+        out.header.stamp = stamp
         out.header.frame_id = FRAME_ID
         out.roll_rad = sample.roll_rad
         out.roll_rate_rad_s = sample.roll_rate_rad_s
         out.heights_m = list(sample.heights_m)
         out.sensor_positions_m = list(positions)
-        out.sensor_valid = list(sample.sensor_valid)
+        out.sensor_valid = list(sample.sensor_used)
+        out.sensor_status = list(sample.sensor_status)
         out.valid = sample.valid
+        out.held_for_s = sample.held_for_s
         self._pub.publish(out)
         self._last = out
 
-        self.counters.count(sample)
-        if self.counters.window_pairs >= v["diagnostics_every_pairs"]:
-            level, message, values = diagnostic_status(
-                self.counters, self.pairer.dropped, self.pairer.repeats
-            )
-            self._pub_diag.publish(
-                diagnostics_message(left.header.stamp, f"{self.get_name()}: roll estimate",
-                                    "boom_height_sensors", level, message, values)
-            )
-            self.counters.window_pairs = self.counters.window_invalid = 0
+        state = (sample.state, sample.sensor_status)
+        due = self.estimator.window_periods >= v["diagnostics_every_pairs"]
+        if due or state != self._last_state:
+            self._publish_diagnostics(stamp, t_ns, sample)
+            if due:
+                self.estimator.reset_window()
+        self._last_state = state
+
+    def _publish_diagnostics(self, stamp: Any, t_ns: int, sample: EstimateSample) -> None:
+        p = self.pairer
+        extra = {"unpaired_dropped": p.dropped, "repeats_republished": p.repeats,
+                 "periods_without_all_sensors": p.partial, "late_messages": p.late}
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp
+        for level, sensor, text, values in diagnostic_reports(
+            self.estimator, self.names, sample, t_ns, extra
+        ):
+            if sensor:
+                i = self.names.index(sensor)
+                name = f"{self.get_name()}: height sensor {sensor}"
+                hw = f"{self.values['sensor_topic_prefix']}{sensor} ({self.frames[i]})"
+            else:
+                name, hw = f"{self.get_name()}: roll estimate", "boom_height_sensors"
+            st = DiagnosticStatus(level=bytes([level]), name=name, message=text, hardware_id=hw)
+            st.values = [KeyValue(key=k, value=str(x)) for k, x in values.items()]
+            msg.status.append(st)
+        self._pub_diag.publish(msg)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -10,10 +10,11 @@ one are dropped.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["StampPairer", "stamp_ns"]
+__all__ = ["LiveSlotPairer", "StampPairer", "stamp_ns"]
 
 
 def stamp_ns(msg: Any) -> int:
@@ -81,3 +82,121 @@ class StampPairer:
             self._last = key
             self.completed += 1
             self._cb(*entry)
+
+
+class LiveSlotPairer:
+    """Like StampPairer, but a period also completes without the inputs that went silent.
+
+    For N sensors of which some may stop publishing (a cable fault, a crashed driver). An
+    input is *live* until it misses a period; a period completes, in stamp order, as soon as
+    every live input has delivered, and ``on_complete(stamp_ns, msgs)`` gets None for the
+    missing ones. An input is marked not live when
+
+    - a period has waited longer than ``timeout_s`` of wall time for it (lockstep: the plant
+      waits for the chain, so only a wall-clock bound can end the wait; measured on
+      ``clock``, default time.monotonic: it decides *when* the period completes, and the
+      outcome does not depend on it unless a live input's message arrives more than
+      ``timeout_s`` after its siblings), or
+    - more than ``max_pending`` periods are waiting (real time: newer periods keep coming);
+
+    a period missing an input that already delivered a newer period completes at once (per
+    topic, reliable DDS delivers in order, so the old message is lost). Any message makes its
+    input live again; one that arrives for a period already completed without it is counted
+    in ``late`` and not used. Start-up: until one period has completed with every input,
+    nothing completes partially (all sensors must report once, and the plant's start-up
+    republication is handled as in StampPairer: a repeat of the last completed period calls
+    ``on_repeat``).
+    """
+
+    def __init__(
+        self,
+        n_inputs: int,
+        on_complete: Callable[[int, list[Any]], None],
+        on_repeat: Callable[[], None] | None = None,
+        timeout_s: float = 0.25,
+        max_pending: int = 8,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._n = n_inputs
+        self._cb = on_complete
+        self._repeat = on_repeat
+        self.timeout_s = timeout_s
+        self._max = max_pending
+        self._clock = clock
+        self._pending: dict[int, tuple[list[Any], float]] = {}
+        self._last = -1
+        self._last_slots: set[int] = set()
+        self._newest = [-1] * n_inputs
+        self.live = [True] * n_inputs
+        self.started = False
+        self.dropped = self.completed = self.repeats = self.partial = self.late = 0
+
+    def put(self, slot: int, msg: Any) -> None:
+        """Add a message for input ``slot``."""
+        key = stamp_ns(msg)
+        self.live[slot] = True
+        if key <= self._last:
+            if key == self._last and slot in self._last_slots:
+                self.repeats += 1
+                if self._repeat is not None:
+                    self._repeat()
+            elif key == self._last:
+                self.late += 1
+            else:
+                self.dropped += 1
+            return
+        self._newest[slot] = max(self._newest[slot], key)
+        entry = self._pending.get(key)
+        if entry is None:
+            entry = ([None] * self._n, self._clock())
+            self._pending[key] = entry
+        entry[0][slot] = msg
+        self._settle()
+
+    def check_timeout(self) -> None:
+        """Call periodically: ends the wait of the oldest period after ``timeout_s``."""
+        if not self.started or not self._pending:
+            return
+        key = min(self._pending)
+        msgs, since = self._pending[key]
+        if self._clock() - since > self.timeout_s:
+            for i, m in enumerate(msgs):
+                if m is None:
+                    self.live[i] = False
+            self._settle()
+
+    def _settle(self) -> None:
+        while self._pending:
+            key = min(self._pending)
+            msgs, _ = self._pending[key]
+            missing = [i for i, m in enumerate(msgs) if m is None]
+            if not missing:
+                self._finish(key)
+                continue
+            if not self.started:
+                newer_complete = any(all(m is not None for m in e[0])
+                                     for k, e in self._pending.items() if k > key)
+                if newer_complete or len(self._pending) > self._max:
+                    del self._pending[key]
+                    self.dropped += 1
+                    continue
+                return
+            if all(not self.live[i] or self._newest[i] > key for i in missing):
+                self._finish(key)
+            elif len(self._pending) > self._max:
+                for i in missing:
+                    self.live[i] = False
+                self._finish(key)
+            else:
+                return
+
+    def _finish(self, key: int) -> None:
+        msgs, _ = self._pending.pop(key)
+        present = {i for i, m in enumerate(msgs) if m is not None}
+        if len(present) == self._n:
+            self.started = True
+        else:
+            self.partial += 1
+        self._last, self._last_slots = key, present
+        self.completed += 1
+        self._cb(key, msgs)

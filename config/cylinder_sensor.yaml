@@ -1,0 +1,34 @@
+# Parameters of the cylinder_sensor node (a hardware driver, docs/DRIVERS.md); docs/PARAMETERS.md lists
+# every parameter. The values here are the schema's defaults. Load with:
+# --ros-args --params-file config/cylinder_sensor.yaml
+cylinder_sensor:
+  ros__parameters:
+    # Configure and activate the lifecycle node at start.
+    autostart: true  # read-only
+    # Where the samples come from: sim (the sim_* values) or can (sensor module frame,
+    # docs/DRIVERS.md).
+    backend: "sim"  # one of sim, can, read-only
+    # Output topic (boom_msgs/CylinderState).
+    topic: "/boom/cylinder/state"  # read-only
+    # header.frame_id of the samples.
+    frame_id: "boom_cylinder"  # read-only
+    # python-can interface of the can backend.
+    can_interface: "socketcan"  # read-only
+    # CAN channel of the can backend.
+    can_channel: "can0"  # read-only
+    # 11-bit frame id of the sensor module (0x181, this project's layout).
+    can_id: 385  # in [0, 2047], read-only
+    # Rod position the sim backend reads (0 = mid stroke).
+    sim_position_m: 0.0  # [m], in [-0.1, 0.1]
+    # Chamber A pressure the sim backend reads (half the 10 MPa supply: a centred, unloaded servo
+    # cylinder).
+    sim_pressure_a_pa: 5000000.0  # [Pa], in [0, 650000000]
+    # Chamber B pressure the sim backend reads.
+    sim_pressure_b_pa: 5000000.0  # [Pa], in [0, 650000000]
+    # Poll the backend this often (the 0.5 ms control period).
+    poll_period_s: 0.0005  # [s], in (0, 1], read-only
+    # Publish a DiagnosticStatus every N polls.
+    diagnostics_every_polls: 2000  # in [1, 1000000000]
+    # the sensor's readings are stamped with the computer's clock (a driver of real hardware;
+    # plant_sim stands in for it in simulation).
+    use_sim_time: false

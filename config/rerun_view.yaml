@@ -1,0 +1,30 @@
+# Parameters of the rerun_view node (boom_tools, docs/LIVE_VIEW.md); the values here are the schema's
+# defaults (boom_tools.live_view.SCHEMA). Load with: --ros-args --params-file config/rerun_view.yaml
+rerun_view:
+  ros__parameters:
+    # samples logged per second of stamp time, at most (decimation of the 2 kHz topics, on a
+    # 1/rate_hz grid of the stamps; the poll runs at twice this rate in wall time; 50 Hz is smooth
+    # for the eye, docs/LIVE_VIEW.md has the cost).
+    rate_hz: 50.0  # [Hz], in [0.01, 1000]
+    # bound of the queue to the logging thread; a sample offered to a full queue is dropped and
+    # counted.
+    queue_size: 256  # in [1, 1000000]
+    # samples the logging thread collects before one send to rerun (0.5 s at 50 Hz).
+    batch_size: 25  # in [1, 100000]
+    # wall time after which a partial batch is sent anyway.
+    flush_after_s: 0.5  # [s], in [0.01, 60], read-only
+    # topics to show: all, truth (simulator: /sim/truth, setpoint, status, platform) or measured (a
+    # sprayer: no /sim/truth).
+    sources: "all"  # one of all, truth, measured, read-only
+    # write the recording to this .rrd file ('' = no file; relative paths from the working
+    # directory); the layout goes next to it as .rbl.
+    rrd_path: "rerun_view.rrd"  # read-only
+    # none (headless), spawn (start a rerun viewer) or connect (to a running viewer at connect_url).
+    viewer: "none"  # one of none, spawn, connect, read-only
+    # viewer address for viewer = connect (rerun's default gRPC proxy).
+    connect_url: "rerun+http://127.0.0.1:9876/proxy"  # read-only
+    # rerun application id (the saved layout applies to recordings of the same id).
+    application_id: "boom_roll"  # read-only
+    # false: the view keeps no clock (samples carry their stamps); a /clock subscription would add
+    # a 2 kHz callback to the executor of the control chain.
+    use_sim_time: false

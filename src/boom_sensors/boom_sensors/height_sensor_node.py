@@ -1,0 +1,287 @@
+"""height_sensor: a boom height (distance) sensor's driver, a managed (lifecycle) node.
+
+Polls its backend (boom_sensors.sensor_backends: ``sim`` or ``serial``, an ASCII ultrasonic /
+laser sensor) every ``poll_period_s`` while active and publishes each new reading as
+``sensor_msgs/Range`` on ``topic`` (default ``/boom/height/left``; start one node per sensor,
+e.g. ``--ros-args -r __node:=height_right -p topic:=/boom/height/right -p
+frame_id:=boom_height_right``). Range follows REP-117: +Inf when the sensor reports no target or
+a distance beyond ``max_range_m``, -Inf below ``min_range_m``; radiation type, field of view and
+the range limits come from the parameters. Stamps are the node's clock (wall time on the
+sprayer: ``use_sim_time`` false in config/height_sensor.yaml).
+
+Lifecycle (rclpy.lifecycle): configure opens the device, activate starts publishing,
+deactivate stops, cleanup / shutdown close it; ``autostart`` configures and activates at start.
+Every ``diagnostics_every_polls`` polls a DiagnosticStatus (readings, polls without a new
+reading, frames that could not be parsed) goes to ``/diagnostics``.
+
+`PolledSensorNode` is the lifecycle and polling part, shared with cylinder_sensor_node.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import Range
+
+from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
+from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
+from boom_sensors.sensor_backends import DISTANCE_BACKENDS, open_distance_backend
+
+__all__ = [
+    "QOS", "SCHEMA", "HeightSensorNode", "PolledSensorNode", "guard_change_state", "main",
+]
+
+QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
+)
+
+SCHEMA = Schema(
+    node="height_sensor",
+    params=(
+        Param("autostart", True, "Configure and activate the lifecycle node at start",
+              read_only=True),
+        Param("backend", "sim", "Where the readings come from: sim (sim_distance_m) or serial "
+              "(ASCII R dddd CR sensor, docs/DRIVERS.md)", choices=DISTANCE_BACKENDS,
+              read_only=True),
+        Param("topic", "/boom/height/left", "Output topic (sensor_msgs/Range)", read_only=True),
+        Param("frame_id", "boom_height_left", "header.frame_id of the readings", read_only=True),
+        Param("serial_port", "/dev/ttyUSB0", "Serial device of the serial backend",
+              read_only=True),
+        Param("baud", 9600, "Baud rate of the serial backend (HRXL-MaxSonar: 9600)", unit="Bd",
+              min=300, max=4_000_000, read_only=True),
+        Param("no_target_mm", 5000, "Value the sensor sends for no target (HRXL-MaxSonar 5 m "
+              "models: 5000, 10 m models: 9999)", unit="mm", min=0, max=9999, read_only=True),
+        Param("sim_distance_m", 1.0, "Distance the sim backend reads", unit="m", min=0.0,
+              max=100.0),
+        Param("radiation_type", "infrared", "Range.radiation_type: infrared (laser) or "
+              "ultrasound", choices=("infrared", "ultrasound"), read_only=True),
+        Param("field_of_view_rad", 0.002, "Range.field_of_view (laser spot; as plant_sim's "
+              "simulated lasers; an ultrasonic cone is about 0.3)", unit="rad", min=0.0,
+              max=3.2, exclusive_min=True, read_only=True),
+        Param("min_range_m", 0.05, "Range.min_range; shorter readings are published as -Inf "
+              "(Banner LTF12 laser, as plant_sim)", unit="m", min=0.0, max=100.0,
+              read_only=True),
+        Param("max_range_m", 12.0, "Range.max_range; longer readings and no target are +Inf",
+              unit="m", min=0.0, max=100.0, exclusive_min=True, read_only=True),
+        Param("poll_period_s", 0.0005, "Poll the backend this often (the 0.5 ms control "
+              "period)", unit="s", min=0.0, max=1.0, exclusive_min=True, read_only=True),
+        Param("diagnostics_every_polls", 2000, "Publish a DiagnosticStatus every N polls",
+              min=1, max=1_000_000_000),
+    ),
+    cross_checks=(
+        valid_topic_names("topic"),
+        greater_than("max_range_m", "min_range_m", "the measuring range"),
+    ),
+)
+
+
+def range_value(distance_m: float, min_range_m: float, max_range_m: float) -> float:
+    """REP-117: +Inf for no target or beyond max_range, -Inf below min_range, else the value."""
+    if math.isnan(distance_m) or distance_m > max_range_m:
+        return math.inf
+    if distance_m < min_range_m:
+        return -math.inf
+    return distance_m
+
+
+def guard_change_state(node: LifecycleNode) -> None:
+    """Answer an impossible ~/change_state request with success = false.
+
+    Every lifecycle node of this project calls it after its super().__init__ (valve_driver_node
+    imports it from here). rclpy 7.1.6's lifecycle service lets the RCLError of a transition
+    that does not exist in the current state (activate from unconfigured) escape into the
+    executor, which would end the node's spin; here it is refused with a warning instead.
+    """
+    service = getattr(node, "_service_change_state", None)
+    if service is None:
+        return
+    handle = service.callback
+
+    def guarded(request: Any, response: Any) -> Any:
+        try:
+            return handle(request, response)
+        except RuntimeError as exc:  # rclpy's RCLError
+            node.get_logger().warning(
+                f"change_state: transition id {request.transition.id} "
+                f"{request.transition.label!r} refused: {str(exc).split(',')[0]}")
+            response.success = False
+            return response
+
+    service.callback = guarded
+
+
+class PolledSensorNode(LifecycleNode):
+    """Lifecycle and polling shared by the sensor drivers.
+
+    Subclasses set `schema`, implement `_open` (returns the backend, raises OSError/ValueError)
+    and `_publish_reading` (publishes one reading, returns False when there was none).
+
+    Args:
+        name: Node name.
+        schema: The node's parameter schema (needs autostart, poll_period_s and
+            diagnostics_every_polls).
+        **kwargs: Passed to rclpy.node.Node.
+    """
+
+    def __init__(self, name: str, schema: Schema, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.schema = schema
+        try:
+            self.values = declare_schema(self, schema, self._apply)
+        except ParameterError:
+            self.destroy_node()
+            raise
+        self.backend: Any = None
+        self.active = False
+        self.state = "unconfigured"
+        self.polls = self.readings = 0
+        self._window = (0, 0)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._timer = self.create_timer(self.values["poll_period_s"], self._on_poll)
+        guard_change_state(self)
+        if self.values["autostart"]:
+            if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+                self.trigger_activate()
+            else:
+                self.get_logger().error("autostart: configure failed; staying unconfigured")
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        self.values = values
+
+    def _open(self) -> Any:
+        raise NotImplementedError
+
+    def _publish_reading(self) -> bool:
+        raise NotImplementedError
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the device."""
+        try:
+            self.backend = self._open()
+        except (OSError, ValueError) as exc:
+            self.get_logger().error(f"configure: backend {self.values['backend']!r}: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.state = "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start publishing."""
+        self.active, self.state = True, "active"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop publishing."""
+        self.active, self.state = False, "inactive"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the device."""
+        self._close()
+        self.state = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the device."""
+        self._close()
+        self.state = "finalized"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the device; back to unconfigured."""
+        self._close()
+        self.state = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def _close(self) -> None:
+        self.active = False
+        if self.backend is not None:
+            self.backend.close()
+            self.backend = None
+
+    def destroy_node(self) -> None:
+        """Close the device, then destroy the node."""
+        if getattr(self, "backend", None) is not None:
+            self._close()
+        super().destroy_node()
+
+    def _on_poll(self) -> None:
+        if not self.active or self.backend is None:
+            return
+        self.polls += 1
+        if self._publish_reading():
+            self.readings += 1
+        if self.polls - self._window[0] >= self.values["diagnostics_every_polls"]:
+            n, got = self.polls - self._window[0], self.readings - self._window[1]
+            bad = int(getattr(self.backend, "bad_frames", 0) or
+                      getattr(getattr(self.backend, "parser", None), "bad_frames", 0))
+            level = 1 if got == 0 else 0
+            msg = f"{got} readings in {n} polls" + (", no reading" if got == 0 else "")
+            self._pub_diag.publish(diagnostics_message(
+                self.get_clock().now().to_msg(), f"{self.get_name()}: sensor",
+                str(self.values["frame_id"]), level, msg,
+                {"readings": self.readings, "polls": self.polls, "bad_frames": bad,
+                 "backend": self.values["backend"]}))
+            self._window = (self.polls, self.readings)
+
+
+class HeightSensorNode(PolledSensorNode):
+    """Distance sensor → sensor_msgs/Range (see the module docstring).
+
+    Args:
+        **kwargs: Passed to rclpy.node.Node (context, cli_args, parameter_overrides, ...).
+
+    Raises:
+        ParameterError: Invalid initial parameters (the node is destroyed first).
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        self._msg = Range()
+        super().__init__("height_sensor", SCHEMA, **kwargs)
+        v = self.values
+        m = self._msg
+        m.header.frame_id = v["frame_id"]
+        m.radiation_type = Range.INFRARED if v["radiation_type"] == "infrared" else \
+            Range.ULTRASOUND
+        m.field_of_view = v["field_of_view_rad"]
+        m.min_range = v["min_range_m"]
+        m.max_range = v["max_range_m"]
+        self._pub = self.create_publisher(Range, v["topic"], QOS)
+
+    def _open(self) -> Any:
+        v = self.values
+        return open_distance_backend(v["backend"], distance_m=v["sim_distance_m"],
+                                     port=v["serial_port"], baud=v["baud"],
+                                     no_target_mm=v["no_target_mm"])
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        self.values = values
+        if self.backend is not None and hasattr(self.backend, "distance_m"):
+            self.backend.distance_m = values["sim_distance_m"]
+
+    def _publish_reading(self) -> bool:
+        d = self.backend.read()
+        if d is None:
+            return False
+        v = self.values
+        self._msg.header.stamp = self.get_clock().now().to_msg()
+        self._msg.range = range_value(d, v["min_range_m"], v["max_range_m"])
+        self._pub.publish(self._msg)
+        return True
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``height_sensor``.
+
+    ``ros2 run boom_sensors height_sensor --ros-args --params-file config/height_sensor.yaml``
+    """
+    return run_node(HeightSensorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

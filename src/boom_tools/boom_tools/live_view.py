@@ -1,0 +1,264 @@
+"""The live view without ROS and without rerun: parameters, entity paths, decimation, thread.
+
+The parts of the rerun_view node that need neither: its parameter schema, the entity paths,
+the stamp decimation and the background logging thread.
+
+The rerun_view node (rerun_view_node.py) only stores the latest serialized message of each
+topic in its callbacks; when a sample is due (at most ``rate_hz`` per second of stamp time) it
+offers the set of latest messages to a :class:`BackgroundLogger`. That thread converts them,
+batches ``batch_size`` samples and hands each batch to the rerun adapter. The queue between the
+two is bounded: when the thread falls behind, samples are dropped and counted, the executor is
+never blocked.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from boom_sensors.schema import Param, Schema
+
+from .traces import PLATFORM_DOFS, Channel
+
+__all__ = [
+    "SCENE_PATHS",
+    "SCHEMA",
+    "SERIES_PATHS",
+    "SOURCES",
+    "BackgroundLogger",
+    "Decimator",
+    "LiveSample",
+    "samples_to_channels",
+]
+
+SOURCES: dict[str, tuple[str, ...]] = {
+    "all": ("/sim/truth", "/boom/roll", "/boom/cylinder/state", "/boom/cylinder/setpoint",
+            "/boom/valve/applied", "/boom/controller/status", "/platform/motion"),
+    "truth": ("/sim/truth", "/boom/cylinder/setpoint", "/boom/controller/status",
+              "/platform/motion"),
+    "measured": ("/boom/roll", "/boom/cylinder/state", "/boom/cylinder/setpoint",
+                 "/boom/valve/applied", "/boom/controller/status", "/platform/motion"),
+}
+"""Topic sets of the ``sources`` parameter: ``truth`` is the cheapest on the simulated graph
+(one 2 kHz subscription less per topic left out), ``measured`` works on a sprayer (no
+/sim/truth)."""
+
+SERIES_PATHS: dict[str, str] = {
+    "roll_to_target_rad": "series/roll/to_target_rad",
+    "roll_measured_rad": "series/roll/measured_rad",
+    "stroke_m": "series/cylinder/position_m",
+    "setpoint_m": "series/cylinder/setpoint_m",
+    "valve_v": "series/valve/applied_v",
+    "load_pressure_pa": "series/load/pressure_pa",
+    "load_force_n": "series/load/force_n",
+    **{f"theta_hat{i + 1}": f"series/theta_hat/theta{i + 1}" for i in range(4)},
+    **{f"platform_{dof}": f"series/platform/{dof}" for dof in PLATFORM_DOFS},
+}
+"""Channel (boom_tools.traces names; θ̂ split in four) -> rerun entity path of its time series.
+Values are logged in SI units, as on the wire."""
+
+SCENE_PATHS = ("world/ground", "world/ground/surface", "world/platform", "world/platform/body",
+               "world/platform/rod", "world/boom", "world/boom/beam", "world/boom/nozzles",
+               "world/boom/sensors")
+"""Entities of the 3D view (boom_tools.boom_scene)."""
+
+TIMELINE = "sim_time"
+"""The rerun timeline: the messages' header stamps (simulated time in lockstep), as durations."""
+
+SCHEMA = Schema(
+    node="rerun_view",
+    params=(
+        Param("rate_hz", 50.0, "samples logged per second of stamp time, at most (decimation "
+              "of the 2 kHz topics, on a 1/rate_hz grid of the stamps; the poll runs at twice "
+              "this rate in wall time; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the "
+              "cost)", unit="Hz", min=0.01, max=1000.0),
+        Param("queue_size", 256, "bound of the queue to the logging thread; a sample offered "
+              "to a full queue is dropped and counted", min=1, max=1_000_000),
+        Param("batch_size", 25, "samples the logging thread collects before one send to rerun "
+              "(0.5 s at 50 Hz)", min=1, max=100_000),
+        Param("flush_after_s", 0.5, "wall time after which a partial batch is sent anyway",
+              unit="s", min=0.01, max=60.0, read_only=True),
+        Param("sources", "all", "topics to show: all, truth (simulator: /sim/truth, setpoint, "
+              "status, platform) or measured (a sprayer: no /sim/truth)",
+              choices=tuple(SOURCES), read_only=True),
+        Param("rrd_path", "rerun_view.rrd", "write the recording to this .rrd file ('' = no "
+              "file; relative paths from the working directory); the layout goes next to it "
+              "as .rbl", read_only=True),
+        Param("viewer", "none", "none (headless), spawn (start a rerun viewer) or connect "
+              "(to a running viewer at connect_url)", choices=("none", "spawn", "connect"),
+              read_only=True),
+        Param("connect_url", "rerun+http://127.0.0.1:9876/proxy", "viewer address for "
+              "viewer = connect (rerun's default gRPC proxy)", read_only=True),
+        Param("application_id", "boom_roll", "rerun application id (the saved layout "
+              "applies to recordings of the same id)", read_only=True),
+    ),
+    cross_checks=(
+        lambda v: None if v["rrd_path"] or v["viewer"] != "none" else
+        "rrd_path = '' with viewer = 'none': the view would go nowhere; set rrd_path "
+        "(headless) or viewer to spawn or connect",
+        lambda v: None if not v["rrd_path"] or str(v["rrd_path"]).endswith(".rrd") else
+        f"rrd_path = {v['rrd_path']!r}: the recording file must end in .rrd",
+    ),
+)
+
+
+@dataclass
+class LiveSample:
+    """One decimated sample of the graph: stamp time (s) and channel values (SI, NaN = none)."""
+
+    t_s: float
+    values: dict[str, float] = field(default_factory=dict)
+    theta_hat: tuple[float, ...] = ()
+
+
+def samples_to_channels(samples: Sequence[LiveSample]) -> dict[str, Channel]:
+    """Columns of a batch of samples, one Channel per channel name seen (theta_hat (n, 4))."""
+    t = np.array([s.t_s for s in samples], dtype=float)
+    names: dict[str, None] = {}
+    for s in samples:
+        names.update(dict.fromkeys(s.values))
+    out = {n: Channel(t, np.array([s.values.get(n, math.nan) for s in samples], dtype=float))
+           for n in names}
+    rows = [(s.t_s, s.theta_hat) for s in samples if len(s.theta_hat) == 4]
+    if rows:
+        out["theta_hat"] = Channel(np.array([r[0] for r in rows], dtype=float),
+                                   np.array([r[1] for r in rows], dtype=float))
+    return out
+
+
+class Decimator:
+    """Passes one stamp per ``period_ns`` of stamp time, on a grid that starts at the first.
+
+    A stamp passes when it reaches the next grid point (so a poll at twice the rate gives the
+    full rate despite jitter); after a gap of more than a period, or when the stamps go back
+    (a bag played again), the grid restarts at that stamp.
+    """
+
+    def __init__(self, period_ns: int) -> None:
+        if period_ns < 0:
+            raise ValueError(f"period_ns = {period_ns}: must be >= 0")
+        self.period_ns = period_ns
+        self._next: int | None = None
+        self._last = -1
+
+    def due(self, stamp_ns: int) -> bool:
+        """Whether the sample stamped stamp_ns is to be logged."""
+        back = stamp_ns < self._last
+        self._last = stamp_ns
+        if self._next is None or back:
+            self._next = stamp_ns + self.period_ns
+            return True
+        if stamp_ns >= self._next:
+            self._next += self.period_ns
+            if self._next <= stamp_ns:
+                self._next = stamp_ns + self.period_ns
+            return True
+        return False
+
+
+class BackgroundLogger:
+    """A thread that converts offered items to samples and sends them in batches.
+
+    Args:
+        convert: Item -> LiveSample, run on the thread (e.g. deserialization).
+        sink: Called on the thread with each batch of samples (e.g. the rerun adapter).
+        queue_size: Bound of the queue; offer() drops and counts when it is full.
+        batch_size: Samples per sink call.
+        flush_after_s: A partial batch is sent after this long without a new item.
+        start: Start the thread now (False: call start() later; tests fill the queue first).
+    """
+
+    def __init__(self, convert: Callable[[Any], LiveSample],
+                 sink: Callable[[Sequence[LiveSample]], None], queue_size: int = 256,
+                 batch_size: int = 25, flush_after_s: float = 0.5, start: bool = True) -> None:
+        if queue_size < 1 or batch_size < 1 or not flush_after_s > 0:
+            raise ValueError("BackgroundLogger: queue_size and batch_size >= 1, "
+                             "flush_after_s > 0")
+        self._q: queue.Queue[Any] = queue.Queue(maxsize=queue_size)
+        self._convert = convert
+        self._sink = sink
+        self._batch = batch_size
+        self._flush_s = flush_after_s
+        self._stop = object()
+        self.offered = 0
+        self.dropped = 0
+        self.logged = 0
+        self.errors = 0
+        self.first_error = ""
+        self.cpu_s = 0.0
+        """CPU time the thread used (s), known after close()."""
+        self._thread = threading.Thread(target=self._run, name="rerun_view-logger", daemon=True)
+        self._started = False
+        if start:
+            self.start()
+
+    def start(self) -> None:
+        """Start the thread (once)."""
+        if not self._started:
+            self._started = True
+            self._thread.start()
+
+    def offer(self, item: Any) -> bool:
+        """Queue an item without blocking; False (and counted in dropped) when full."""
+        self.offered += 1
+        try:
+            self._q.put_nowait(item)
+        except queue.Full:
+            self.dropped += 1
+            return False
+        return True
+
+    def _send(self, batch: list[LiveSample]) -> None:
+        try:
+            self._sink(batch)
+            self.logged += len(batch)
+        except Exception as exc:  # never let a viewer problem take the node down
+            self.errors += 1
+            self.first_error = self.first_error or f"{type(exc).__name__}: {exc}"
+
+    def _run(self) -> None:
+        batch: list[LiveSample] = []
+        while True:
+            try:
+                item = self._q.get(timeout=self._flush_s)
+            except queue.Empty:
+                if batch:
+                    self._send(batch)
+                    batch = []
+                continue
+            if item is self._stop:
+                break
+            try:
+                batch.append(self._convert(item))
+            except Exception as exc:
+                self.errors += 1
+                self.first_error = self.first_error or f"{type(exc).__name__}: {exc}"
+            if len(batch) >= self._batch:
+                self._send(batch)
+                batch = []
+        if batch:
+            self._send(batch)
+        self.cpu_s = time.thread_time()
+
+    def close(self, timeout_s: float = 30.0) -> bool:
+        """Send what is queued, stop the thread; False when it did not end within timeout_s."""
+        if not self._started:
+            self.start()
+        try:
+            self._q.put(self._stop, timeout=timeout_s)
+        except queue.Full:
+            return False
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
+    def counters(self) -> Mapping[str, int]:
+        """offered, dropped, logged, errors."""
+        return {"offered": self.offered, "dropped": self.dropped, "logged": self.logged,
+                "errors": self.errors}

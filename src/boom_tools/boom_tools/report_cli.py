@@ -1,0 +1,219 @@
+"""boom-report: indices and figures from bags or simulator runs; bags to rerun recordings.
+
+    boom-report report BAG [BAG ...] --out DIR [--window-s W|T0:T1]
+    boom-report report --scenario FILE [--controllers arc,pi,passive] [--duration-s S]
+                       [--seed N] --out DIR [--window-s W|T0:T1]
+    boom-report to-rrd BAG --out run.rrd                  (also writes run.rbl, the layout)
+    boom-report to-rrd --scenario FILE --controller C --out run.rrd
+    boom-report sim-bag --scenario FILE --controller C --out BAGDIR [--every N]
+
+``report`` writes report.png, one PNG per figure (the paper's Figs. 10–13), report.html (self-
+contained), indices.json and indices.csv; it prints the indices table. Outputs go to a
+temporary folder next to the destination and are moved there only when complete. Exit
+status 2 on bad input, with one line naming what was wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+from boom_arc_controller.controllers import CONTROLLER_NAMES
+from boom_plant_sim.errors import ScenarioError
+
+from .traces import BoomTrace, TraceError
+
+__all__ = ["main", "simulated_trace"]
+
+
+class CliError(Exception):
+    """Bad command-line input: one line, exit status 2."""
+
+
+@contextmanager
+def _staged(out: Path, is_dir: bool) -> Iterator[Path]:
+    """A temporary folder next to out; on success its content replaces out."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield stage
+        if is_dir:
+            out.mkdir(parents=True, exist_ok=True)
+            for item in stage.iterdir():
+                target = out / item.name
+                if target.is_dir():
+                    shutil.rmtree(target)
+                os.replace(item, target)
+        else:
+            for item in stage.iterdir():
+                target = out.parent / item.name
+                if target.is_dir():
+                    shutil.rmtree(target)
+                os.replace(item, target)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def simulated_trace(scenario_path: str, controller: str, duration_s: float | None = None,
+                    seed: int | None = None) -> BoomTrace:
+    """One offline run (boom_plant_sim.simulate) as a trace, with the scenario's window.
+
+    A --duration-s shorter than the scenario's metrics window falls back to the default
+    window rule (as boom-sim does).
+    """
+    from boom_plant_sim.scenario import load_scenario
+    from boom_plant_sim.simulate import simulate
+
+    from .traces import from_simulation
+
+    overrides: dict[str, object] = {}
+    if seed is not None:
+        overrides["seed"] = seed
+    if duration_s is not None:
+        overrides["duration_s"] = duration_s
+        base = load_scenario(scenario_path, {"seed": seed} if seed is not None else None)
+        t0, t1 = base.metrics.resolve(base.duration_s)
+        if t1 - t0 > duration_s:
+            overrides["metrics"] = None
+    scenario = load_scenario(scenario_path, overrides or None)
+    result = simulate(scenario, controller)
+    return from_simulation(result, scenario, controller)
+
+
+def _controllers(text: str) -> list[str]:
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    bad = [c for c in names if c not in CONTROLLER_NAMES]
+    if bad or not names:
+        raise CliError(f"--controllers {text!r}: allowed a comma-separated list of "
+                       f"{', '.join(CONTROLLER_NAMES)}")
+    return names
+
+
+def _load_traces(args: argparse.Namespace) -> tuple[list[BoomTrace], str]:
+    from .traces import from_bag
+
+    if args.bags and args.scenario:
+        raise CliError("give either bags or --scenario, not both")
+    if args.bags:
+        traces = [from_bag(b) for b in args.bags]
+        labels = [t.label for t in traces]
+        for i, t in enumerate(traces):  # two bags of one controller: tell them apart
+            if labels.count(t.label) > 1:
+                t.label = f"{t.label} ({Path(args.bags[i]).name})"
+        return traces, "bags: " + ", ".join(args.bags)
+    if not args.scenario:
+        raise CliError("give one or more bags, or --scenario FILE")
+    traces = [simulated_trace(args.scenario, c, args.duration_s, args.seed)
+              for c in _controllers(args.controllers)]
+    return traces, f"simulator: {args.scenario}"
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import markdown_table, write_report
+
+    traces, what = _load_traces(args)
+    out = Path(args.out)
+    with _staged(out, True) as stage:
+        rows = write_report(traces, stage, args.window_s, notes=[f"Runs from {what}."])
+    print(markdown_table(rows))
+    print(f"report: {out / 'report.html'}")
+    return 0
+
+
+def cmd_to_rrd(args: argparse.Namespace) -> int:
+    from .rerun_adapter import RerunAdapter
+    from .traces import from_bag
+
+    if bool(args.bag) == bool(args.scenario):
+        raise CliError("give a bag, or --scenario FILE --controller C")
+    trace = (from_bag(args.bag) if args.bag
+             else simulated_trace(args.scenario, args.controller, args.duration_s, args.seed))
+    out = Path(args.out)
+    if out.suffix != ".rrd":
+        raise CliError(f"--out {args.out!r}: the recording file must end in .rrd")
+    with _staged(out, False) as stage:
+        adapter = RerunAdapter(rrd_path=stage / out.name, recording_name=trace.label)
+        try:
+            adapter.log_trace(trace)
+        finally:
+            problem = adapter.close()
+        if problem:
+            raise CliError(f"--out {args.out!r}: writing the recording failed: {problem}")
+    print(f"wrote {out} and {out.with_suffix('.rbl')} (open with: rerun {out} "
+          f"{out.with_suffix('.rbl')})")
+    return 0
+
+
+def cmd_sim_bag(args: argparse.Namespace) -> int:
+    from .traces import write_bag
+
+    if args.every < 1:
+        raise CliError(f"--every {args.every}: must be >= 1")
+    trace = simulated_trace(args.scenario, args.controller, args.duration_s, args.seed)
+    out = Path(args.out)
+    if out.exists():
+        raise CliError(f"--out {args.out!r} exists: a bag is never overwritten")
+    with _staged(out, False) as stage:
+        n = write_bag(stage / out.name, trace, every=args.every, storage=args.storage)
+    print(f"wrote {out}: {n} messages ({args.storage})")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="boom-report", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def sim_args(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--duration-s", type=float, default=None, help="override duration_s")
+        sp.add_argument("--seed", type=int, default=None, help="override the noise seed")
+
+    r = sub.add_parser("report", help="indices, figures and an HTML page from bags or a scenario")
+    r.add_argument("bags", nargs="*", help="rosbag2 bag folders (MCAP or sqlite3)")
+    r.add_argument("--scenario", default=None, help="scenario YAML: run the simulator instead")
+    r.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
+                   help="with --scenario: comma-separated controllers (default all three)")
+    r.add_argument("--window-s", default=None, metavar="W|T0:T1",
+                   help="metrics window: the last W seconds, or T0:T1 (default: the "
+                        "scenario's window; for bags the last 20 s)")
+    r.add_argument("--out", required=True, help="output folder (created; files replaced)")
+    sim_args(r)
+    r.set_defaults(func=cmd_report)
+    t = sub.add_parser("to-rrd", help="a bag (or a simulator run) as a rerun recording")
+    t.add_argument("bag", nargs="?", default=None)
+    t.add_argument("--scenario", default=None)
+    t.add_argument("--controller", choices=CONTROLLER_NAMES, default="arc")
+    t.add_argument("--out", required=True, help="recording file, .rrd")
+    sim_args(t)
+    t.set_defaults(func=cmd_to_rrd)
+    b = sub.add_parser("sim-bag", help="a simulator run written as a rosbag2 bag")
+    b.add_argument("--scenario", required=True)
+    b.add_argument("--controller", choices=CONTROLLER_NAMES, required=True)
+    b.add_argument("--out", required=True, help="bag folder to create")
+    b.add_argument("--every", type=int, default=1, help="write every Nth control period")
+    b.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    sim_args(b)
+    b.set_defaults(func=cmd_sim_bag)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom-report console script."""
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (CliError, TraceError, ScenarioError) as exc:
+        print(f"boom-report: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\nboom-report: interrupted; no partial output was kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

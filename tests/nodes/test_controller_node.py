@@ -1,0 +1,346 @@
+"""controller and setpoint nodes end to end over topics: hold, re-engage, backward time jump.
+
+No launch: one rclpy Context per test on its own ROS domain (tests/domains.py), the nodes
+follow /clock (use_sim_time, config files), the test publishes /clock and the inputs period by
+period and spins until the command of that period is out (bounded spins, no sleeps).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from boom_arc_controller.controller_node import ControllerNode
+from boom_arc_controller.controllers import ArcConfig
+from boom_arc_controller.setpoint_node import RELIABLE, SetpointNode
+from boom_msgs.msg import (
+    ControllerStatus,
+    CylinderSetpoint,
+    CylinderState,
+    RollEstimate,
+    ValveCommand,
+)
+from boom_sensors.ros_params import ParameterError
+from domains import domain_ids
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "config"
+DT_NS = 500_000
+_domains = domain_ids(30, 15)
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class Bench:
+    """setpoint + controller nodes, and a test node that plays plant, estimator and driver."""
+
+    def __init__(self, controller: str = "arc", with_setpoint: bool = True,
+                 overrides: dict[str, Any] | None = None) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=next(_domains))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes: list[Node] = []
+        self.controller = ControllerNode(
+            context=self.context,
+            cli_args=["--ros-args", "--params-file", str(CONFIG / "controller.yaml")],
+            parameter_overrides=[Parameter("controller", value=controller),
+                                 *[Parameter(k, value=v) for k, v in (overrides or {}).items()]])
+        self.nodes.append(self.controller)
+        self.setpoint: SetpointNode | None = None
+        if with_setpoint:
+            self.setpoint = SetpointNode(
+                context=self.context,
+                cli_args=["--ros-args", "--params-file", str(CONFIG / "setpoint.yaml")])
+            self.nodes.append(self.setpoint)
+        self.io = Node("bench", context=self.context)
+        self.nodes.append(self.io)
+        io = self.io
+        self.pub_clock = io.create_publisher(Clock, "/clock", RELIABLE)
+        self.pub_roll = io.create_publisher(RollEstimate, "/boom/roll", RELIABLE)
+        self.pub_state = io.create_publisher(CylinderState, "/boom/cylinder/state", RELIABLE)
+        self.pub_sp = io.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", RELIABLE)
+        self.pub_applied = io.create_publisher(ValveCommand, "/boom/valve/applied", RELIABLE)
+        self.commands: dict[int, ValveCommand] = {}
+        self.setpoints: dict[int, CylinderSetpoint] = {}
+        self.status: list[ControllerStatus] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        io.create_subscription(ValveCommand, "/boom/valve/command", self._on_cmd, RELIABLE)
+        io.create_subscription(CylinderSetpoint, "/boom/cylinder/setpoint", self._on_sp,
+                               RELIABLE)
+        io.create_subscription(ControllerStatus, "/boom/controller/status",
+                               self.status.append, RELIABLE)
+        io.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, RELIABLE)
+        for n in self.nodes:
+            self.executor.add_node(n)
+        self.valve_driven = True  # what the fake driver reports in /boom/valve/applied
+        self.last_cmd: ValveCommand | None = None
+        self._wait_for_discovery()
+
+    def _on_sp(self, msg: Any) -> None:
+        self.setpoints[_ns(msg.header.stamp)] = msg
+
+    def _on_cmd(self, msg: ValveCommand) -> None:
+        self.commands[_ns(msg.header.stamp)] = msg
+        self.last_cmd = msg
+        out = ValveCommand()
+        out.header = msg.header
+        out.voltage_v = msg.voltage_v if (msg.enabled and self.valve_driven) else 0.0
+        out.enabled = bool(msg.enabled and self.valve_driven)
+        self.pub_applied.publish(out)
+
+    def _wait_for_discovery(self) -> None:
+        subs = [("/boom/roll", self.pub_roll), ("/boom/cylinder/state", self.pub_state),
+                ("/boom/valve/applied", self.pub_applied), ("/clock", self.pub_clock)]
+        need = len(self.nodes) - 1
+        self.spin_until(lambda: all(p.get_subscription_count() >= (need if t != "/boom/roll"
+                                                                   else need - 1)
+                                    for t, p in subs), 200)
+
+    def spin_until(self, cond: Callable[[], bool], n: int = 400) -> bool:
+        for _ in range(n):
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return cond()
+
+    def clock(self, t_ns: int) -> None:
+        self.pub_clock.publish(Clock(clock=stamp(t_ns)))
+        now = self.controller.get_clock()
+        assert self.spin_until(lambda: now.now().nanoseconds == t_ns, 100)
+
+    def period(self, t_ns: int, y_m: float = 0.0, roll_rad: float = 0.0, p_load: float = 2e5,
+               roll_valid: bool = True, state: bool = True, roll: bool = True,
+               setpoint: CylinderSetpoint | None = None) -> ValveCommand | None:
+        """One period: /clock, then the inputs; returns the command stamped t_ns (or None)."""
+        self.clock(t_ns)
+        if state:
+            st = CylinderState()
+            st.header.stamp = stamp(t_ns)
+            st.header.frame_id = "boom_cylinder"
+            st.position_m = y_m
+            st.velocity_m_s = math.nan
+            st.pressure_a_pa = 5.0e6 + 0.5 * p_load
+            st.pressure_b_pa = 5.0e6 - 0.5 * p_load
+            st.load_pressure_pa = p_load
+            self.pub_state.publish(st)
+        if roll and self.setpoint is not None:
+            r = RollEstimate()
+            r.header.stamp = stamp(t_ns)
+            r.header.frame_id = "boom"
+            r.roll_rad = roll_rad
+            r.valid = roll_valid
+            self.pub_roll.publish(r)
+        if setpoint is not None:
+            setpoint.header.stamp = stamp(t_ns)
+            self.pub_sp.publish(setpoint)
+        self.spin_until(lambda: t_ns in self.commands, 40)
+        return self.commands.get(t_ns)
+
+    def close(self) -> None:
+        for n in self.nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _ns(t: Time) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+@pytest.fixture
+def bench() -> Iterator[Bench]:
+    b = Bench()
+    try:
+        yield b
+    finally:
+        b.close()
+
+
+def test_valid_inputs_drive_the_valve_and_invalid_roll_holds(bench: Bench) -> None:
+    t = 0
+    for _ in range(20):
+        t += DT_NS
+        cmd = bench.period(t, roll_rad=0.01)
+        assert cmd is not None and cmd.enabled and math.isfinite(cmd.voltage_v)
+    t += DT_NS
+    cmd = bench.period(t, roll_valid=False)
+    assert cmd is not None and not cmd.enabled and cmd.voltage_v == 0.0
+    assert bench.setpoints[t].valid is False
+    assert bench.spin_until(lambda: any(s.holding for s in bench.status))
+    held = [s for s in bench.status if s.holding][-1]
+    assert held.mode == "hold" and "setpoint.valid = false" in held.hold_reason
+    assert bench.setpoint is not None and "roll.valid = false" in bench.setpoint.hold.reason
+    assert bench.controller.hold.holding
+    assert bench.setpoint is not None and bench.setpoint.counters.counts[
+        "rejected.roll.invalid"] == 1
+
+
+def test_backward_clock_jump_resets_theta_hat_and_the_nodes_go_on() -> None:
+    """/clock forward to 1 s, then back to 0.1 s (a bag that loops): θ̂ back to nominal."""
+    b = Bench()
+    try:
+        t = 0
+        for k in range(1, 1201):
+            t = k * DT_NS
+            # a tracking task so that θ̂ moves: a roll target, the cylinder lagging behind
+            cmd = b.period(t, y_m=0.002 * math.sin(k * 0.01), roll_rad=0.02)
+            assert cmd is not None and cmd.enabled
+        moved = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
+        nominal = [min(max(x, lo), hi) for x, lo, hi in zip(
+            ArcConfig().theta_nominal(), ArcConfig().theta_min, ArcConfig().theta_max,
+            strict=True)]
+        assert moved != nominal
+        t_back = 100_000_000
+
+        def dist(theta: list[float]) -> float:
+            c = ArcConfig()
+            return sum(abs(x - n) / (hi - lo) for x, n, lo, hi in zip(
+                theta, nominal, c.theta_min, c.theta_max, strict=True))
+
+        b.commands.clear()  # the forward run had commands stamped with these times too
+        cmds = [b.period(t_back, y_m=0.002, roll_rad=0.02)]
+        assert b.controller.time_jumps == 1
+        assert b.setpoint is not None and b.setpoint.time_jumps == 1
+        th = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
+        # restarted from nominal: one adaptation step away from it, against 0.77 before
+        assert dist(th) < 0.01 * dist(moved), (dist(th), dist(moved))
+        cmds += [b.period(t_back + k * DT_NS, y_m=0.002, roll_rad=0.02) for k in range(1, 200)]
+        assert all(c is not None and math.isfinite(c.voltage_v) and abs(c.voltage_v) <= 10.0
+                   for c in cmds)
+        assert all(c is not None and c.enabled for c in cmds)  # running again at once
+        th = b.controller.supervisor.controller.theta_hat  # type: ignore[attr-defined]
+        assert all(math.isfinite(x) for x in th)
+        # re-engaged from 0 V: the first command after the jump is 0 V, the next ones follow
+        # with the hand-over offset (this fake plant does not move: the law saturates)
+        volts = [c.voltage_v for c in cmds if c is not None]
+        assert volts[0] == 0.0
+        # the ARC's own law moves fast here (the fake cylinder does not move and the load
+        # pressure is fixed): over the first 5 periods measured 0.31 V per period at most
+        assert max(abs(y - x) for x, y in itertools.pairwise(volts[:6])) < 0.5
+        assert b.spin_until(lambda: any(
+            kv.key == "time_jumps" and kv.value == "1"
+            for d in b.diagnostics for s in d.status if s.name == "controller: input guard"
+            for kv in s.values))
+    finally:
+        b.close()
+
+
+def test_valve_not_applied_holds_with_zero_volts_requesting_the_valve_then_reengages() -> None:
+    b = Bench(controller="pi")
+    try:
+        t = 0
+        for k in range(1, 401):
+            t = k * DT_NS
+            b.period(t, y_m=0.0, roll_rad=0.01)
+        integral = b.controller.supervisor.controller.integral  # type: ignore[attr-defined]
+        b.valve_driven = False  # operator override / monitor-only in the driver
+        off = []
+        for k in range(401, 801):
+            t = k * DT_NS
+            off.append(b.period(t, y_m=0.001, roll_rad=0.01))
+        # the first command after the override still had the law's output; then 0 V, enabled
+        assert all(c is not None and c.voltage_v == 0.0 and c.enabled for c in off[2:])
+        assert b.controller.supervisor.controller.integral == integral  # type: ignore[attr-defined]
+        assert b.spin_until(lambda: any(s.mode == "monitor" for s in b.status))
+        b.valve_driven = True
+        on = []
+        for k in range(801, 1201):
+            t = k * DT_NS
+            on.append(b.period(t, y_m=0.001, roll_rad=0.01))
+        volts = [c.voltage_v for c in on if c is not None]
+        assert len(volts) == 400 and all(c.enabled for c in on if c is not None)
+        # the first command after the driver applies again is still the 0 V request; the PI
+        # then restarts from 0 V at the cylinder (y_d = y): over the first 10 periods measured
+        # 0.016 V per period at most. Later the fake cylinder does not follow and the PI ramps.
+        assert volts[0] == 0.0
+        jump = max(abs(y - x) for x, y in itertools.pairwise(volts[:11]))
+        assert jump < 0.05, jump
+        # the setpoint starts at the cylinder: the last one re-initialised there, then the
+        # first one of the re-engaged filter 1.2 nm away
+        assert abs(b.setpoints[801 * DT_NS].position_m - 0.001) < 1e-12
+        assert abs(b.setpoints[802 * DT_NS].position_m - 0.001) < 1e-8
+        assert not b.controller.hold.holding and b.controller.hold.reengages >= 1
+    finally:
+        b.close()
+
+
+@pytest.mark.parametrize("bad", [
+    {"position_m": math.nan}, {"velocity_m_s": math.inf}, {"position_m": 3.0},
+    {"frame_id": "map"}, {"valid": False},
+])
+def test_bad_setpoint_is_rejected_counted_and_nulls_the_valve(bad: dict[str, Any]) -> None:
+    b = Bench(with_setpoint=False)
+    try:
+        t = 0
+        for k in range(1, 11):
+            t = k * DT_NS
+            sp = CylinderSetpoint(valid=True)
+            sp.header.frame_id = "boom_cylinder"
+            cmd = b.period(t, setpoint=sp)
+            assert cmd is not None and cmd.enabled
+        sp = CylinderSetpoint(valid=True)
+        sp.header.frame_id = str(bad.pop("frame_id", "boom_cylinder"))
+        for name, value in bad.items():
+            setattr(sp, name, value)
+        t += DT_NS
+        cmd = b.period(t, setpoint=sp)
+        assert cmd is not None and not cmd.enabled and cmd.voltage_v == 0.0
+        assert b.controller.counters.total() == 1
+        assert b.controller.hold.holding
+    finally:
+        b.close()
+
+
+def test_stale_and_future_stamps_are_rejected_without_a_command() -> None:
+    b = Bench(with_setpoint=False)
+    try:
+        b.clock(1_000_000_000)
+        for offset_ns in (-100_000_000, +100_000_000):  # 0.1 s in the past, in the future
+            st = CylinderState()
+            st.header.stamp = stamp(1_000_000_000 + offset_ns)
+            st.header.frame_id = "boom_cylinder"
+            b.pub_state.publish(st)
+        assert b.spin_until(lambda: b.controller.counters.total() == 2)
+        assert b.controller.counters.counts == {"rejected.state.stale_stamp": 1,
+                                                "rejected.state.future_stamp": 1}
+        # nothing good ever came: the clock's jump to 1 s made the timer hold (0 V, disabled)
+        assert all(not c.enabled and c.voltage_v == 0.0 for c in b.commands.values())
+    finally:
+        b.close()
+
+
+def test_nothing_arriving_holds_on_the_node_clock_timer() -> None:
+    b = Bench(with_setpoint=False)
+    try:
+        for k in range(1, 41):  # 20 ms of /clock, no inputs at all
+            b.clock(k * DT_NS)
+            b.spin_until(lambda: False, 2)
+        assert b.commands, "the timer on the node clock publishes a hold"
+        assert all(not c.enabled and c.voltage_v == 0.0 for c in b.commands.values())
+        assert b.controller.hold.holding and "stale" in b.controller.hold.reason
+    finally:
+        b.close()
+
+
+def test_invalid_timeout_parameter_refuses_to_start() -> None:
+    ctx = rclpy.Context()
+    rclpy.init(args=[], context=ctx, domain_id=next(_domains))
+    try:
+        with pytest.raises(ParameterError, match="state_timeout_s"):
+            ControllerNode(context=ctx, parameter_overrides=[
+                Parameter("state_timeout_s", value=-1.0)])
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,280 @@
+"""The rerun live view: one adapter owns rerun, the .rrd holds the expected entities and values,
+the node decimates and hands off without blocking, bad parameters stop it with one line."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from boom_msgs.msg import CylinderSetpoint, PlantTruth, PlatformMotion
+from boom_plant_sim.plant_sim_node import time_msg
+from boom_plant_sim.scenario import load_scenario
+from boom_plant_sim.simulate import simulate
+from boom_tools.boom_scene import BoomScene
+from boom_tools.live_view import (
+    SCENE_PATHS,
+    SCHEMA,
+    SERIES_PATHS,
+    BackgroundLogger,
+    Decimator,
+    LiveSample,
+)
+from boom_tools.report_cli import main as report_main
+from boom_tools.rerun_adapter import read_rrd
+from boom_tools.rerun_view_node import RerunViewNode, main, stamp_ns
+from boom_tools.traces import from_simulation, write_bag
+from domains import domain_ids
+
+ROOT = Path(__file__).resolve().parents[2]
+TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
+_domains = domain_ids(86, 4)
+RERUN_IMPORT = re.compile(r"^\s*(?:import|from)\s+rerun(?:[.\s]|$)", re.MULTILINE)
+
+
+def test_only_the_adapter_imports_rerun() -> None:
+    files = [*(ROOT / "src").rglob("*.py"), *(ROOT / "tools").rglob("*.py")]
+    importers = sorted(str(p.relative_to(ROOT)) for p in files
+                       if RERUN_IMPORT.search(p.read_text(encoding="utf-8")))
+    assert importers == ["src/boom_tools/boom_tools/rerun_adapter.py"]
+
+
+@pytest.fixture(scope="module")
+def arc_bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    scenario = load_scenario(TC1, {"duration_s": 2.0, "metrics": None})
+    trace = from_simulation(simulate(scenario, "arc"), scenario, "arc")
+    bag = tmp_path_factory.mktemp("bag") / "arc_bag"
+    write_bag(bag, trace)
+    return bag, trace
+
+
+def test_bag_to_rrd_has_every_entity_and_the_values(
+    arc_bag: tuple[Path, object], tmp_path: Path
+) -> None:
+    bag, trace = arc_bag
+    rrd = tmp_path / "run.rrd"
+    assert report_main(["to-rrd", str(bag), "--out", str(rrd)]) == 0
+    assert rrd.with_suffix(".rbl").stat().st_size > 0
+    data = read_rrd(rrd)
+    assert set(SERIES_PATHS.values()) | set(SCENE_PATHS) <= set(data)
+    # 50 Hz: every 40th period of the 2 kHz trace, on the stamp timeline
+    roll = data["series/roll/to_target_rad"]
+    assert len(roll["sim_time"]) == 100
+    assert roll["sim_time"][50] == pytest.approx(1.0)
+    truth = trace.channels["roll_to_target_rad"]  # type: ignore[attr-defined]
+    assert roll["Scalars:scalars"][50] == [pytest.approx(float(truth.values[2000]), abs=0)]
+    theta = data["series/theta_hat/theta1"]["Scalars:scalars"]
+    assert theta[0][0] == pytest.approx(
+        float(trace.channels["theta_hat"].values[0, 0]))  # type: ignore[attr-defined]
+    # the scene: boom 0.5 m over the target, 56 nozzles every 0.5 m, sensors at ±13 m
+    boom = data["world/boom"]
+    assert boom["Transform3D:translation"][0] == [[0.0, 0.0, 0.5]]
+    nozzles = np.array(data["world/boom/nozzles"]["Points3D:positions"][0])
+    assert nozzles.shape == (56, 3)
+    assert np.allclose(np.diff(nozzles[:, 1]), 0.5)
+    assert np.allclose(nozzles[[0, -1], 1], [-13.75, 13.75])
+    sensors = np.array(data["world/boom/sensors"]["Points3D:positions"][0])
+    assert sorted(sensors[:, 1]) == [-13.0, 13.0]
+
+
+def test_boom_quaternion_is_the_boom_roll(arc_bag: tuple[Path, object], tmp_path: Path) -> None:
+    bag, trace = arc_bag
+    rrd = tmp_path / "run.rrd"
+    assert report_main(["to-rrd", str(bag), "--out", str(rrd)]) == 0
+    q = np.array([row[0] for row in read_rrd(rrd)["world/boom"]["Transform3D:quaternion"]])
+    roll = trace.channels["boom_roll_rad"].values[::40]  # type: ignore[attr-defined]
+    assert np.allclose(2.0 * np.arctan2(q[:, 0], q[:, 3]), roll, atol=1e-6)
+
+
+def test_scene_nozzles_cover_the_boom() -> None:
+    scene = BoomScene()
+    y = scene.nozzle_positions_m()
+    assert len(y) == 56 and y.max() + 0.25 == pytest.approx(14.0)
+    assert scene.nozzle_heights_m(0.0, 0.5) == pytest.approx(np.full(56, 0.5))
+
+
+def test_decimator_passes_one_stamp_per_period_and_restarts() -> None:
+    dec = Decimator(20_000_000)
+    stamps = [k * 500_000 for k in range(2000)]  # 1 s at 2 kHz
+    assert sum(dec.due(s) for s in stamps) == 50
+    assert dec.due(0)  # the stamps went back (a bag replayed again): start over
+    assert not dec.due(500_000)
+    # polled at twice the rate with jitter: still one per period, on the grid
+    grid = Decimator(20_000_000)
+    jitter = [0, 900_000, -700_000, 300_000, -900_000]
+    polls = [k * 10_000_000 + jitter[k % 5] for k in range(100)]
+    assert sum(grid.due(s) for s in polls) == 50
+
+
+def test_full_queue_drops_and_counts_without_blocking() -> None:
+    got: list[LiveSample] = []
+    log = BackgroundLogger(lambda i: LiveSample(float(i)), got.extend, queue_size=4,
+                           batch_size=3, start=False)
+    accepted = [log.offer(i) for i in range(10)]
+    assert accepted == [True] * 4 + [False] * 6
+    assert log.close()
+    assert [s.t_s for s in got] == [0.0, 1.0, 2.0, 3.0]
+    assert dict(log.counters()) == {"offered": 10, "dropped": 6, "logged": 4, "errors": 0}
+
+
+def test_a_failing_sink_is_counted_not_raised() -> None:
+    def sink(_: object) -> None:
+        raise RuntimeError("viewer gone")
+
+    log = BackgroundLogger(lambda i: LiveSample(float(i)), sink, batch_size=1, start=False)
+    log.offer(1)
+    assert log.close()
+    assert log.errors == 1 and log.first_error == "RuntimeError: viewer gone"
+
+
+@pytest.fixture
+def ctx(monkeypatch: pytest.MonkeyPatch) -> Iterator[Context]:
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=next(_domains))
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+NS = 500_000  # 0.5 ms period in ns
+
+
+def _latest_ns(view: RerunViewNode, topic: str) -> int:
+    raw = view._latest.get(topic)
+    return -1 if raw is None else stamp_ns(raw)
+
+
+def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path) -> None:
+    """Polled by hand (start_polling=False): which samples are logged depends on stamps only."""
+    rrd = tmp_path / "live.rrd"
+    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
+        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
+        parameter_overrides=[Parameter("rrd_path", value=str(rrd)),
+                             Parameter("rate_hz", value=100.0)])
+    pub = rclpy.create_node("fake_graph", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    try:
+        p_truth = pub.create_publisher(PlantTruth, "/sim/truth", 10)
+        p_sp = pub.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", 10)
+        p_pm = pub.create_publisher(PlatformMotion, "/platform/motion", 10)
+        ex.add_node(pub)  # the view is in no executor: it polls
+        pubs = (p_truth, p_sp, p_pm)
+        for _ in range(500):
+            if min(p.get_subscription_count() for p in pubs) == 1:
+                break
+            ex.spin_once(timeout_sec=0.01)
+        assert min(p.get_subscription_count() for p in pubs) == 1
+        offered = []
+        for k in range(400):  # 0.2 s at 2 kHz; polled every 5th period; 100 Hz -> 20 samples
+            stamp = time_msg(k * 0.0005)
+            if k % 20 == 0:
+                pm = PlatformMotion(roll_rad=1e-3 * k)
+                pm.header.stamp = stamp
+                p_pm.publish(pm)
+            sp = CylinderSetpoint(position_m=1e-4 * k)
+            sp.header.stamp = stamp
+            p_sp.publish(sp)
+            tr = PlantTruth(step=k, roll_to_target_rad=1e-5 * k, stroke_m=2e-4 * k)
+            tr.header.stamp = stamp
+            p_truth.publish(tr)
+            if k % 5 == 0:
+                got = False
+                for _ in range(500):  # bounded: until this period's samples were taken
+                    got = view.poll_once() or got
+                    if all(_latest_ns(view, t) == k * NS for t in (
+                            "/sim/truth", "/boom/cylinder/setpoint")):
+                        break
+                assert _latest_ns(view, "/sim/truth") == k * NS
+                if got:
+                    offered.append(k)
+        counters = view.close()
+    finally:
+        ex.shutdown()
+        view.destroy_node()
+        pub.destroy_node()
+    assert offered == list(range(0, 400, 20))
+    assert counters == {"offered": 20, "dropped": 0, "logged": 20, "errors": 0}
+    data = read_rrd(rrd)
+    assert {"series/roll/to_target_rad", "series/cylinder/setpoint_m",
+            "series/cylinder/position_m", "series/platform/roll_rad", "world/boom",
+            "world/platform", "view/status"} <= set(data)
+    roll = data["series/roll/to_target_rad"]
+    assert roll["sim_time"] == pytest.approx([0.01 * i for i in range(20)])
+    assert [v[0] for v in roll["Scalars:scalars"]] == pytest.approx(
+        [1e-5 * 20 * i for i in range(20)])
+    assert [v[0] for v in data["series/cylinder/setpoint_m"]["Scalars:scalars"]] == (
+        pytest.approx([1e-4 * 20 * i for i in range(20)]))
+    assert [v[0] for v in data["series/platform/roll_rad"]["Scalars:scalars"]] == (
+        pytest.approx([1e-3 * 20 * i for i in range(20)]))
+
+
+def test_config_file_holds_the_schema_defaults() -> None:
+    text = (ROOT / "config" / "rerun_view.yaml").read_text()
+    assert "rate_hz: 50.0  # [Hz], in [0.01, 1000]" in text
+    params = yaml.safe_load(text)["rerun_view"]["ros__parameters"]
+    assert params.pop("use_sim_time") is False
+    assert params == SCHEMA.defaults()
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["-p", "rate_hz:=0.0"], "rerun_view: invalid parameters: rerun_view.rate_hz = 0.0: "
+                             "must be a finite number in [0.01, 1000] [Hz]"),
+    (["-p", "rrd_path:=''"], "rerun_view: invalid parameters: rerun_view: rrd_path = '' with "
+                             "viewer = 'none': the view would go nowhere; set rrd_path "
+                             "(headless) or viewer to spawn or connect"),
+    (["-p", "viewer:=web"], "rerun_view: invalid parameters: rerun_view.viewer = 'web': must be "
+                            "one of 'none', 'spawn', 'connect'"),
+])
+def test_main_exits_2_with_one_line(monkeypatch: pytest.MonkeyPatch,
+                                    capsys: pytest.CaptureFixture[str], args: list[str],
+                                    line: str) -> None:
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    assert main(["rerun_view", "--ros-args", *args]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [line]
+
+
+def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The whole graph in lockstep with the view in its process: the plant's trace is the one
+    without the view (bit for bit), and the recording holds the graph's entities."""
+    from boom_plant_sim.ros_graph import Graph
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    traces, counters = [], {}
+    for with_view in (False, True):
+        graph = Graph(ROOT / "config", {"controller": {"controller": "arc"},
+                                        "plant_sim": {"scenario": str(TC1), "duration_s": 0.5}},
+                      domain_id=next(_domains))
+        view = None
+        try:
+            if with_view:
+                view = RerunViewNode(context=graph.context, cli_args=[
+                    "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
+                    parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "g.rrd"))])
+                graph.executor.add_node(view)
+            graph.spin_until(lambda: False, max_spins=2_000_000)
+            assert graph.plant.lost == 0
+            traces.append(graph.plant.roll_trace())
+            if view is not None:
+                counters = view.close()
+        finally:
+            if view is not None:
+                view.destroy_node()
+            graph.close()
+    assert traces[0] == traces[1] and len(traces[0]) == 1000
+    assert counters["offered"] >= 1 and counters["errors"] == 0
+    assert counters["logged"] == counters["offered"] - counters["dropped"]
+    data = read_rrd(tmp_path / "g.rrd")
+    assert {"series/roll/to_target_rad", "series/roll/measured_rad", "series/valve/applied_v",
+            "series/load/pressure_pa", "series/cylinder/setpoint_m", "world/boom"} <= set(data)
