@@ -330,3 +330,21 @@ def admit(what: str, msg: Any, key_ns: int, now_ns: int, timeout_s: float, max_f
     else:
         counters.count(what, problem)
     return Checked(msg, problem)
+
+
+def guard_report(hold: HoldState, counters: RejectionCounters, time_jumps: int,
+                 extra: dict[str, object]) -> tuple[int, str, dict[str, object]]:
+    """(level, message, key → value) of a node's input-guard DiagnosticStatus.
+
+    WARN while holding, after any rejected message or any backward clock jump; OK otherwise.
+    ``extra`` (the node's own counters) goes between the hold figures and the rejections.
+    """
+    level = 1 if hold.holding or counters.total() or time_jumps else 0
+    message = (f"holding: {hold.reason}" if hold.holding else "running") + (
+        f", {counters.total()} messages rejected" if counters.total() else "")
+    values: dict[str, object] = {
+        "holding": hold.holding, "hold_reason": hold.reason, "holds": hold.holds,
+        "reengages": hold.reengages, "time_jumps": time_jumps, **extra,
+        "last_rejection": counters.last, **counters.counts,
+    }
+    return level, message, values

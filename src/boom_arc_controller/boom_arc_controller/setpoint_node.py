@@ -51,6 +51,7 @@ from .guard import (
     check_cylinder_state,
     check_frame,
     check_roll,
+    guard_report,
 )
 from .nominal import SuspensionModel
 from .numeric import SCALAR_OPS
@@ -346,17 +347,9 @@ class SetpointNode(Node):
             self._diagnostics(stamp)
 
     def _diagnostics(self, stamp: Any) -> None:
-        h, c = self.hold, self.counters
-        level = 1 if h.holding or c.total() or self.time_jumps else 0
-        message = (f"holding: {h.reason}" if h.holding else "running") + (
-            f", {c.total()} messages rejected" if c.total() else "")
-        values: dict[str, object] = {
-            "holding": h.holding, "hold_reason": h.reason, "holds": h.holds,
-            "reengages": h.reengages, "time_jumps": self.time_jumps,
+        level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {
             "periods": self._periods, "valve_driven": self._engaged,
-            "pairing_dropped": self.pairer.dropped, "last_rejection": c.last,
-            **c.counts,
-        }
+            "pairing_dropped": self.pairer.dropped})
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: input guard", "boom_roll_setpoint", level, message,
             values))
