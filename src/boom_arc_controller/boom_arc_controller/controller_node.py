@@ -30,8 +30,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import JumpThreshold, TimeJump
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -43,7 +41,6 @@ from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
 from .controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
 from .guard import (
-    BackwardJump,
     Checked,
     Freshness,
     HoldState,
@@ -56,6 +53,7 @@ from .guard import (
     check_setpoint,
     guard_report,
 )
+from .ros_time import JumpWatchedClock
 from .setpoint import SetpointSample
 from .supervisor import ControllerSupervisor, SupervisorConfig
 
@@ -165,8 +163,6 @@ class ControllerNode(Node):
         self.valve_not_applied = False
         """True while the driver does not apply the commands sent with enabled = true."""
         self._fresh = (Freshness(v["setpoint_timeout_s"]), Freshness(v["state_timeout_s"]))
-        self._clock_watch = BackwardJump(0.0)
-        self._jumped = False
         self._sent_enabled: deque[int] = deque(maxlen=64)
         self._last_out_ns = -1
         self._count = 0
@@ -185,10 +181,7 @@ class ControllerNode(Node):
         self._cmd = ValveCommand(enabled=True)
         self._cmd.header.frame_id = "boom_valve"
         clock = self.get_clock()
-        self._jump_handle = clock.create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
-                          on_clock_change=False),
-            post_callback=self._on_jump)
+        self._time = JumpWatchedClock(self, self._reset_after_jump)
         now = clock.now().nanoseconds
         for f in self._fresh:
             f.start(now)
@@ -211,18 +204,9 @@ class ControllerNode(Node):
         self.values = values
 
     # --- time
-    def _on_jump(self, jump: TimeJump) -> None:
-        del jump
-        self._jumped = True  # handled with the next input (rcl calls this inside /clock)
-
     def _now_ns(self) -> int:
         """The node clock; a backward jump since the last call resets the node first."""
-        now: int = self.get_clock().now().nanoseconds
-        back = self._clock_watch.check(now)
-        if back or self._jumped:
-            self._jumped = False
-            self._reset_after_jump(now)
-        return now
+        return self._time.now_ns()
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1

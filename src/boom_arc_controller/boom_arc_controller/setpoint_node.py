@@ -29,8 +29,6 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import JumpThreshold, TimeJump
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
@@ -40,7 +38,6 @@ from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
 from .guard import (
-    BackwardJump,
     Checked,
     Freshness,
     HoldState,
@@ -55,6 +52,7 @@ from .guard import (
 )
 from .nominal import SuspensionModel
 from .numeric import SCALAR_OPS
+from .ros_time import JumpWatchedClock
 from .setpoint import ReengageBlend, SetpointConfig, SetpointGenerator, SetpointSample
 
 __all__ = ["SCHEMA", "SetpointNode", "main"]
@@ -118,8 +116,6 @@ class SetpointNode(Node):
         self.hold = HoldState()
         self.time_jumps = 0
         self._fresh = (Freshness(v["roll_timeout_s"]), Freshness(v["state_timeout_s"]))
-        self._clock_watch = BackwardJump(0.0)
-        self._jumped = False
         self._engaged = True  # the valve drives the controller's commands (/boom/valve/applied)
         self._applied_ns = -1
         self._model_stale = False
@@ -140,10 +136,7 @@ class SetpointNode(Node):
         self._out = CylinderSetpoint()
         self._out.header.frame_id = "boom_cylinder"
         clock = self.get_clock()
-        self._jump_handle = clock.create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
-                          on_clock_change=False),
-            post_callback=self._on_jump)
+        self._time = JumpWatchedClock(self, self._reset_after_jump)
         now = clock.now().nanoseconds
         for f in self._fresh:
             f.start(now)
@@ -171,18 +164,9 @@ class SetpointNode(Node):
         self.values = values
 
     # --- time
-    def _on_jump(self, jump: TimeJump) -> None:
-        del jump
-        self._jumped = True  # handled with the next input (rcl calls this inside /clock)
-
     def _now_ns(self) -> int:
         """The node clock; a backward jump since the last call resets the node first."""
-        now: int = self.get_clock().now().nanoseconds
-        back = self._clock_watch.check(now)
-        if back or self._jumped:
-            self._jumped = False
-            self._reset_after_jump(now)
-        return now
+        return self._time.now_ns()
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1
