@@ -23,6 +23,11 @@ roll_estimator:
     # Longest hold of the last good roll; then valid = false and the controller holds the valve at
     # null (docs/SAFETY.md: about 0.4 deg of target roll at the 1.9 deg/s of test 1).
     hold_max_s: 0.2  # [s], in [0, 10]
+    # With one good sensor left, estimate the roll from it and the centre height of the last fit
+    # through two (error: the change of the centre height over the sensor's lever, 0.44 deg per
+    # 0.1 m at 13 m) for at most this long after that fit; then hold and go invalid. 0 = off
+    # (docs/SAFETY.md).
+    single_sensor_max_s: 5.0  # [s], in [0, 3600]
     # Lowest plausible reading: below it OUT_OF_RANGE (the laser's near limit).
     min_height_m: 0.05  # [m], in [0, 100]
     # Highest plausible reading: above it OUT_OF_RANGE (above the highest working position of a

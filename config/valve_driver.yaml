@@ -31,8 +31,9 @@ valve_driver:
     # Command deadline: a controller command older than this nulls the valve and reports ERROR (4
     # control periods of 0.5 ms).
     deadline_s: 0.002  # [s], in (0, 1]
-    # Period of the deadline check on the node's clock (the paper's control period; the null comes
-    # at most this long after the deadline).
+    # Period of the watchdog's tick on the node's clock (the paper's control period): while tripped
+    # it answers every period with 0 V until commands return, and it runs before the first command;
+    # the deadline itself is a timer restarted by every command.
     watchdog_period_s: 0.0005  # [s], in (0, 0.1], read-only
     # In override, an operator command older than this nulls the valve (operator inputs arrive at
     # 10-50 Hz).

@@ -28,6 +28,7 @@ EXECUTABLES = {
     ("boom_sensors", "cylinder_sensor"): ["--ros-args", "-p", "sim_position_m:=0.5"],
     ("boom_arc_controller", "setpoint"): ["--ros-args", "-p", "stroke_limit_m:=0.5"],
     ("boom_arc_controller", "controller"): ["--ros-args", "-p", "controller:=lqr"],
+    ("boom_arc_controller", "command_mux"): ["--ros-args", "-p", "failover_s:=0.0"],
     ("boom_tools", "rerun_view"): ["--ros-args", "-p", "rate_hz:=0.0"],
     ("boom_tools", "recorder"): ["--ros-args", "-p", "max_bag_size_mb:=-1.0"],
     ("boom_tools", "replay"): ["--ros-args", "-p", "rate:=0.0"],
@@ -43,6 +44,7 @@ BAD_PARAM = {
     "replay": "rate",
     "setpoint": "stroke_limit_m",
     "controller": "controller",
+    "command_mux": "failover_s",
     "valve_driver": "max_voltage_v",
     "plant_sim": "lockstep_timeout_s",
 }

@@ -26,7 +26,9 @@ from boom_plant_sim.ros_graph import run_in_process, run_in_processes
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.count(180)
+# ROS domains from 100, one per run (2 x repeats + 6): below the test slices (tests/domains.py, 120
+# and up), so a benchmark and a test run on the same machine do not discover each other
+_dom = itertools.count(100)
 
 
 def _busy() -> subprocess.Popen[bytes]:

@@ -15,15 +15,30 @@ before the first graph: importing rerun takes about 3 s, and done between the pl
 start and the first spin it showed as a 150 ms stall in the first run with the view.
 First it measures the one cost the view puts on the control thread directly: CPU per
 publication with and without an extra keep-last-1 reader.
+
+    .venv/bin/python tools/bench_rerun.py --view process [--duration-s 30] [--repeats 2]
+
+``--view process``: the view runs as its own process (``python -m boom_tools.rerun_view_node``
+with config/rerun_view.yaml, headless, .rrd in a temporary folder), started before the graph;
+the graph spins only once the view subscribed every publisher it reads. Printed: the same
+timing without/with, the view process's CPU (/proc), its counters (from the line it logs when
+it closes) and the .rrd size, the load average and how busy both cores were (/proc/stat), and
+first the publication cost with the view's reader in another process. ``--repeats 0`` gives
+that publication cost only.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import os
+import re
+import signal
+import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +49,103 @@ from boom_plant_sim.ros_graph import Graph
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.count(200)
+_dom = itertools.count(160)  # ROS domains 160-179 (others are used by tests on this machine)
+
+
+def _proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _machine_busy() -> tuple[float, float]:
+    """(busy, total) jiffies of all CPUs from /proc/stat."""
+    f = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    return float(sum(f) - f[3] - f[4]), float(sum(f))
+
+
+def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path
+                        ) -> subprocess.Popen[str]:
+    """``python -m boom_tools.rerun_view_node`` headless, .rrd at `rrd`, in domain `domain_id`."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "boom_tools.rerun_view_node", "--ros-args", "--params-file",
+         str(CONFIG / "rerun_view.yaml"), "-p", f"rrd_path:={rrd}", "-p", f"sources:={sources}",
+         "-p", f"rate_hz:={rate_hz}", "-p", "viewer:=none"],
+        env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), stderr=subprocess.PIPE, text=True)
+
+
+def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str) -> float:
+    """Wait (bounded, 60 s) until the view process subscribes each graph publisher it reads."""
+    from boom_tools.live_view import SOURCES
+
+    topics = set(SOURCES[sources])
+    internal = Counter(s.topic_name for n in graph.nodes.values() for s in n.subscriptions)
+    pubs = [p for n in graph.nodes.values() for p in n.publishers if p.topic_name in topics]
+    t0 = time.monotonic()
+    while any(p.get_subscription_count() < internal[p.topic_name] + 1 for p in pubs):
+        if view.poll() is not None:
+            raise RuntimeError(f"rerun_view exited ({view.returncode}): "
+                               f"{view.stderr.read() if view.stderr else ''}")
+        if time.monotonic() - t0 > 60.0:
+            raise RuntimeError("the rerun_view process did not subscribe within 60 s")
+        time.sleep(0.05)
+    return time.monotonic() - t0
+
+
+def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
+                tmp: Path) -> dict[str, Any]:
+    """One real-time run of the graph in this process; the view (if any) as its own process.
+
+    The view process is started first and the graph spins only once the view has subscribed
+    every graph publisher it reads (rerun's ~3 s import is over by then). The view's CPU is
+    its process's user + system time over the run (/proc), its counters come from the line it
+    logs when it closes (SIGINT after the run).
+    """
+    dom = next(_dom)
+    rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
+    view = _start_view_process(dom, sources, rate_hz, rrd) if with_view else None
+    graph = Graph(CONFIG, {"controller": {"controller": "arc"},
+                           "plant_sim": {"scenario": TC1, "mode": "realtime",
+                                         "duration_s": duration_s}}, dom)
+    m: dict[str, Any] = {}
+    try:
+        if view is not None:
+            m["view_match_s"] = _wait_view_matched(graph, view, sources)
+            vcpu0 = _proc_cpu_s(view.pid)
+        plant = graph.plant
+        busy0 = _machine_busy()
+        start = time.perf_counter()
+        cpu0 = time.thread_time()
+        limit = 120.0 + 5.0 * duration_s
+        while not plant.finished:
+            if time.perf_counter() - start > limit:
+                raise RuntimeError(f"run exceeded {limit:.0f} s")
+            graph.executor.spin_once(timeout_sec=0.1)
+        m.update(plant.metrics())
+        m["executor_cpu_us_per_period"] = 1e6 * (time.thread_time() - cpu0) / max(m["periods"], 1)
+        wall = time.perf_counter() - start
+        busy1 = _machine_busy()
+        m["machine_busy_pct"] = 100.0 * (busy1[0] - busy0[0]) / max(busy1[1] - busy0[1], 1.0)
+        m["load_avg"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+        if view is not None:
+            m["view_cpu_s"] = _proc_cpu_s(view.pid) - vcpu0
+            m["view_wall_s"] = wall
+    finally:
+        graph.close()
+        if view is not None:
+            if view.poll() is None:
+                view.send_signal(signal.SIGINT)
+            try:
+                _, err = view.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                view.kill()
+                _, err = view.communicate()
+            closed = [ln for ln in err.splitlines() if "rerun view closed" in ln]
+            m["view_log"] = closed[-1] if closed else err.strip()[-300:]
+            m["view_counters"] = {k: int(v) for k, v in re.findall(
+                r"(offered|dropped|logged|errors) (\d+)", closed[-1])} if closed else {}
+            m["view_rc"] = view.returncode
+            m["rrd_mb"] = rrd.stat().st_size / 1e6 if rrd.exists() else 0.0
+    return m
 
 
 def run(duration_s: float, with_view: bool, sources: str, rate_hz: float,
@@ -125,6 +236,112 @@ def publish_cost(n: int = 20_000) -> tuple[float, float, float]:
         rclpy.try_shutdown(context=ctx)
 
 
+def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
+    """CPU per publish (us) of /sim/truth alone and with the view process's reader.
+
+    The view process (sources truth) subscribes /sim/truth keep-last-1 from another process:
+    the publisher's call then goes through the DDS transport instead of intra-process delivery.
+    """
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+    from boom_msgs.msg import PlantTruth
+
+    dom = next(_dom)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=dom)
+    view = None
+    try:
+        node = Node("bench_publisher", context=ctx)
+        pub = node.create_publisher(PlantTruth, "/sim/truth", QoSProfile(
+            reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST,
+            depth=10))
+        msg = PlantTruth()
+
+        def per_publish() -> float:
+            best = float("inf")
+            for _ in range(3):
+                c0 = time.thread_time()
+                for i in range(n):
+                    msg.step = i
+                    pub.publish(msg)
+                    if i % 10 == 0:
+                        time.sleep(0)  # let the receiving side run now and then
+                best = min(best, 1e6 * (time.thread_time() - c0) / n)
+            return best
+
+        alone = per_publish()
+        with tempfile.TemporaryDirectory() as tmp:
+            view = _start_view_process(dom, "truth", 50.0, Path(tmp) / "cost.rrd")
+            t0 = time.monotonic()
+            while pub.get_subscription_count() < 1:  # bounded wait for the view's reader
+                if time.monotonic() - t0 > 60.0 or view.poll() is not None:
+                    raise RuntimeError("the rerun_view process did not subscribe within 60 s")
+                time.sleep(0.05)
+            remote = per_publish()
+            view.send_signal(signal.SIGINT)
+            view.communicate(timeout=60)
+        node.destroy_node()
+        return alone, remote
+    finally:
+        if view is not None and view.poll() is None:
+            view.kill()
+            view.communicate()
+        rclpy.try_shutdown(context=ctx)
+
+
+def main_process(args: argparse.Namespace) -> None:
+    """--view process: the graph here, the view as its own process; alternating, repeats."""
+    if args.mode != "realtime":
+        raise SystemExit("bench_rerun: --view process measures the real-time graph only")
+    alone, remote = publish_cost_remote()
+    print(f"publication CPU (best of 3 x 20000): {alone:.2f} us alone, {remote:.2f} us with "
+          f"the view process's keep-last-1 reader in another process (+{remote - alone:.2f}); "
+          f"with sources all the view reads five 2 kHz topics", flush=True)
+    rows: list[tuple[int, bool, dict[str, Any]]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeats):
+            for with_view in (False, True):
+                m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
+                                Path(tmp))
+                rows.append((rep + 1, with_view, m))
+                label = (f"with rerun_view as its own process ({args.sources}, "
+                         f"{args.rate_hz:g} Hz)" if with_view else "without rerun_view")
+                extra = ""
+                if with_view:
+                    v = m["view_counters"]
+                    extra = (f"; view process: offered {v.get('offered')}, dropped "
+                             f"{v.get('dropped')}, logged {v.get('logged')}, errors "
+                             f"{v.get('errors')}, .rrd {m['rrd_mb']:.1f} MB, CPU "
+                             f"{m['view_cpu_s']:.2f} s "
+                             f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), "
+                             f"exit {m['view_rc']}, subscribed after "
+                             f"{m['view_match_s']:.1f} s")
+                print(f"[{rep + 1}] realtime 2 kHz, graph in this process, {label}: tick "
+                      f"lateness p50 {m['tick_lateness_p50_us']:.0f} us, p99 "
+                      f"{m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} "
+                      f"us; missed deadlines {m['missed_deadlines']} "
+                      f"({100 * m['missed_fraction']:.3f} %); M_e {m['Me_deg']:.4f} deg; "
+                      f"executor thread CPU {m['executor_cpu_us_per_period']:.0f} us per period; "
+                      f"both cores busy {m['machine_busy_pct']:.0f} %; load average "
+                      f"{m['load_avg']}{extra}", flush=True)
+                if with_view and args.verbose:
+                    print(f"    view log: {m['view_log']}", flush=True)
+    print("| run | lateness p50 / p99 / max (us) without -> with | missed without -> with | "
+          "executor CPU per period without -> with |")
+    print("|---|---|---|---|")
+    for rep in range(1, args.repeats + 1):
+        a = next(m for r, w, m in rows if r == rep and not w)
+        b = next(m for r, w, m in rows if r == rep and w)
+        print(f"| {rep} | {a['tick_lateness_p50_us']:.0f} / {a['tick_lateness_p99_us']:.0f} / "
+              f"{a['tick_lateness_max_us']:.0f} -> {b['tick_lateness_p50_us']:.0f} / "
+              f"{b['tick_lateness_p99_us']:.0f} / {b['tick_lateness_max_us']:.0f} | "
+              f"{100 * a['missed_fraction']:.1f} % -> {100 * b['missed_fraction']:.1f} % | "
+              f"{a['executor_cpu_us_per_period']:.0f} -> "
+              f"{b['executor_cpu_us_per_period']:.0f} us |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration-s", type=float, default=30.0)
@@ -133,7 +350,13 @@ def main() -> None:
     ap.add_argument("--rate-hz", type=float, default=50.0)
     ap.add_argument("--mode", default="realtime", choices=("realtime", "lockstep"),
                     help="lockstep: periods per second and CPU per period instead of lateness")
+    ap.add_argument("--view", default="inprocess", choices=("inprocess", "process"),
+                    help="inprocess: the view on the graph's executor; process: the view as "
+                         "its own process (python -m boom_tools.rerun_view_node), realtime only")
+    ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     args = ap.parse_args()
+    if args.view == "process":
+        return main_process(args)
     if args.mode == "realtime" and not 20.0 <= args.duration_s <= 60.0:
         print("bench_rerun: note: the brief's range is 20-60 s", file=sys.stderr)
     # import the view (and rerun, ~3 s) before any graph exists, so that no run pays for it

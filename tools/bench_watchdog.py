@@ -9,7 +9,8 @@ control period, as the controller does. Each trial sends commands for --run-s, s
 waits for the driver's null output. Measured per trial, against the deadline expiry
 (arrival time of the last command + deadline_s, on the driver's own clock):
 
-- trip: when the driver's watchdog tick noticed it (its clock);
+- trip: when the driver's deadline timer (restarted by every command) fired and tripped the
+  watchdog (its clock);
 - valve write: when 0 V was written to the backend (the valve output on hardware);
 - null: when the commander received the applied 0 V message (system clock, same host).
 
@@ -185,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"valve_driver watchdog, real time, {args.executor} executor, {len(null_us)} trials "
           f"({skipped} skipped: tripped before the stop), "
           f"deadline {deadline_ns * 1e-6:g} ms, check period {period_s * 1e3:g} ms")
-    for name, xs in (("trip (driver's tick after the deadline)", trip_us),
+    for name, xs in (("trip (driver's deadline timer after the deadline)", trip_us),
                      ("valve write (0 V to the backend after the deadline)", write_us),
                      ("null (applied 0 V received after the deadline)", null_us)):
         print(f"  {name}: median {statistics.median(xs):.0f} us, max {max(xs):.0f} us, "

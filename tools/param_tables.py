@@ -45,6 +45,7 @@ NODES = {
     "valve_driver": ("boom_arc_controller", "boom_arc_controller.valve_driver"),
     "setpoint": ("boom_arc_controller", "boom_arc_controller.setpoint_node"),
     "controller": ("boom_arc_controller", "boom_arc_controller.controller_node"),
+    "command_mux": ("boom_arc_controller", "boom_arc_controller.command_mux_node"),
     "plant_sim": ("boom_plant_sim", "boom_plant_sim.plant_sim_node"),
     "recorder": ("boom_tools", "boom_tools.recorder"),
     "replay": ("boom_tools", "boom_tools.replay"),

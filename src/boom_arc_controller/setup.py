@@ -26,6 +26,7 @@ setup(
             'valve_driver = boom_arc_controller.valve_driver_node:main',
             'setpoint = boom_arc_controller.setpoint_node:main',
             'controller = boom_arc_controller.controller_node:main',
+            'command_mux = boom_arc_controller.command_mux_node:main',
         ],
     },
 )

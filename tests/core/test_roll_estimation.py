@@ -24,6 +24,7 @@ from boom_sensors.sensor_health import (
     HealthConfig,
     HealthEstimator,
     RawReading,
+    diagnostic_reports,
 )
 
 DEG = math.pi / 180.0
@@ -244,9 +245,16 @@ def test_health_classes_of_one_bad_reading(reading: RawReading, status: int) -> 
     est.step(0, [rd(0.5), rd(0.5)], POS2)
     s = est.step(MS // 2, [reading, rd(0.5)], POS2)
     assert s.sensor_status == (status, OK)
-    assert s.valid and s.state == "held" and s.held_for_s == pytest.approx(5e-4)
-    assert s.sensor_used == (False, False) and s.roll_rate_rad_s == 0.0
+    # the right sensor and the last fit's centre height carry on (single-sensor mode)
+    assert s.valid and s.state == "single" and s.held_for_s == 0.0
+    assert s.sensor_used == (False, True) and s.roll_rad == 0.0 and s.roll_rate_rad_s == 0.0
+    assert s.centre_height_m == 0.5 and s.single_for_s == pytest.approx(5e-4)
     assert est.tracks[0].counts[status] == 1
+    off = HealthEstimator(2, HealthConfig(single_sensor_max_s=0.0))
+    off.step(0, [rd(0.5), rd(0.5)], POS2)
+    h = off.step(MS // 2, [reading, rd(0.5)], POS2)
+    assert h.valid and h.state == "held" and h.held_for_s == pytest.approx(5e-4)
+    assert h.sensor_used == (False, False) and h.roll_rate_rad_s == 0.0
 
 
 def test_health_stamp_checks_use_the_node_clock() -> None:
@@ -265,7 +273,8 @@ def test_health_stamp_checks_use_the_node_clock() -> None:
 
 
 def test_health_hold_is_bounded_by_hold_max_s() -> None:
-    est = HealthEstimator(2, HealthConfig(hold_max_s=0.2, stuck_time_s=0.0))  # noise-free
+    est = HealthEstimator(2, HealthConfig(hold_max_s=0.2, stuck_time_s=0.0,  # noise-free
+                                          single_sensor_max_s=0.0))
     assert not est.step(0, [rd(math.nan), rd(0.5)], POS2).valid  # no good roll yet
     good = est.step(MS, [rd(0.6), rd(0.5)], POS2)
     samples = [est.step(MS + k * MS // 2, [rd(math.nan), rd(0.5)], POS2) for k in range(1, 402)]
@@ -284,7 +293,7 @@ def test_health_timeout_reuses_the_last_reading_then_no_communication() -> None:
     assert within.sensor_status == (OK, OK) and within.state == "fresh"
     assert within.roll_rad == pytest.approx(roll_from_two_heights(0.6, 0.5, 26.0))
     beyond = est.step(10 * MS + MS // 2, [None, rd(0.5)], POS2)
-    assert beyond.sensor_status == (NO_COMMUNICATION, OK) and beyond.state == "held"
+    assert beyond.sensor_status == (NO_COMMUNICATION, OK) and beyond.state == "single"
     never = HealthEstimator(2).step(0, [None, rd(0.5)], POS2)
     assert never.sensor_status == (NO_COMMUNICATION, OK) and not never.valid
 
@@ -298,7 +307,7 @@ def test_health_spike_is_a_jump_faster_than_physics() -> None:
     ok = est.step(MS // 2, [rd(0.5 + allowed - 1e-4), rd(0.5)], POS2)
     assert ok.sensor_status == (OK, OK)
     spike = est.step(MS, [rd(0.5 + allowed - 1e-4 + 0.1), rd(0.5)], POS2)
-    assert spike.sensor_status == (SPIKE, OK) and spike.state == "held"
+    assert spike.sensor_status == (SPIKE, OK) and spike.state == "single"
     # a new level that persists is accepted once it is physically reachable (~7 ms for 0.1 m)
     t = MS
     status = SPIKE
@@ -306,6 +315,73 @@ def test_health_spike_is_a_jump_faster_than_physics() -> None:
         t += MS // 2
         status = est.step(t, [rd(0.5 + allowed + 0.1), rd(0.5)], POS2).sensor_status[0]
     assert status == OK and (t - MS) * 1e-9 == pytest.approx(0.0065, abs=1e-3)
+
+
+def _line(roll_rad: float, centre_m: float, positions: tuple[float, ...]) -> list[float]:
+    """Distances of a flat target: h_i = h_c + y_i tan(roll)."""
+    return [centre_m + y * math.tan(roll_rad) for y in positions]
+
+
+@pytest.mark.parametrize("lost", [0, 1])
+def test_single_sensor_follows_the_roll_while_the_centre_height_holds(lost: int) -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(h) for h in _line(0.01, 0.55, POS2)], POS2)
+    rolls = [0.01 + 0.0001 * k for k in range(1, 200)]  # 0.2 rad/s: no SPIKE
+    for k, roll in enumerate(rolls, start=1):
+        hs = _line(roll, 0.55, POS2)
+        hs[lost] = math.nan  # no echo from one sensor
+        s = est.step(k * MS // 2, [rd(h) for h in hs], POS2)
+        assert s.state == "single" and s.valid and s.n_used == 1
+        assert s.sensor_used == tuple(i != lost for i in range(2))
+        assert s.roll_rad == pytest.approx(roll, abs=1e-12)
+        assert s.centre_height_m == 0.55 and s.single_for_s == pytest.approx(k * 5e-4)
+    assert s.roll_rate_rad_s == pytest.approx(0.0001 / 5e-4, rel=1e-6)
+    assert est.single == len(rolls) and est.held == 0
+
+
+def test_single_sensor_error_is_the_centre_height_change_over_the_lever() -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(h) for h in _line(0.0, 0.5, POS2)], POS2)
+    for k, dh in enumerate((0.001, 0.002, 0.004), start=1):  # the boom heaves up
+        hs = _line(0.0, 0.5 + dh, POS2)
+        s = est.step(k * MS // 2, [rd(math.nan), rd(hs[1])], POS2)  # right sensor at -13 m
+        assert s.roll_rad == pytest.approx(math.atan(dh / -13.0), rel=1e-9)  # not 0
+
+
+def test_single_sensor_mode_ends_after_single_sensor_max_s_then_holds() -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0, single_sensor_max_s=0.1,
+                                          hold_max_s=0.05))
+    est.step(0, [rd(0.6), rd(0.5)], POS2)
+    states = [est.step(k * MS // 2, [rd(math.nan), rd(0.5)], POS2).state for k in range(1, 400)]
+    assert states[:200] == ["single"] * 200  # up to 0.1 s after the fit
+    assert states[200:300] == ["held"] * 100  # then the usual hold of hold_max_s
+    assert states[300:] == ["invalid"] * 99
+    fresh = est.step(400 * MS // 2, [rd(0.6), rd(0.5)], POS2)
+    assert fresh.state == "fresh"
+    assert est.step(401 * MS // 2, [rd(math.nan), rd(0.5)], POS2).state == "single"
+
+
+def test_single_sensor_needs_a_fit_first_and_a_sensor_far_out() -> None:
+    assert not HealthEstimator(2).step(0, [rd(math.nan), rd(0.5)], POS2).valid
+    pos3 = (13.0, 2.0, -13.0)  # a sensor near the centre sees almost no roll
+    est = HealthEstimator(3, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(h) for h in _line(0.0, 0.5, pos3)], pos3)
+    near = est.step(MS // 2, [rd(math.nan), rd(0.5), rd(math.nan)], pos3)
+    assert near.state == "held" and near.sensor_used == (False, False, False)
+    far = est.step(MS, [rd(0.5), rd(0.5), rd(math.nan)], pos3)
+    assert far.state == "fresh" and far.n_used == 2  # two are a fit, not single-sensor mode
+    assert est.step(3 * MS // 2, [rd(math.nan), rd(math.nan), rd(0.5)], pos3).state == "single"
+
+
+def test_single_sensor_diagnostics_warn() -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(0.6), rd(0.5)], POS2)
+    s = est.step(MS // 2, [rd(0.6), rd(math.inf)], POS2)
+    level, name, msg, values = diagnostic_reports(est, ("left", "right"), s, MS // 2)[-1]
+    assert (level, name) == (1, "")
+    assert msg == ("single sensor left, centre height 0.5500 m held for 0.0005 s "
+                   "(single_sensor_max_s 5 s)")
+    assert values["periods_single"] == 1 and values["single_for_s"] == "0.0005"
 
 
 def test_health_stuck_after_stuck_time_s_and_off_at_zero() -> None:

@@ -12,8 +12,10 @@ Expected behaviour (docs/DRIVERS.md):
   computed at t_k is applied over [t_k+1, t_k+2)) and exactly 0 V from then to the end;
 - /diagnostics gets one ERROR status from valve_driver, mode watchdog, stamped at the trip;
 - the closed valve locks the cylinder (its position creeps by leakage only) so the boom rides
-  the platform like a passive boom with the stroke frozen at its last position; the boom never
-  leaves its safe envelope: stroke inside the soft limits, roll to target below the bound below.
+  the platform like a passive boom with the stroke frozen at its last position: the stroke stays
+  inside the soft limits and the roll to target below the passive boom's (the bound below), but
+  the boom leaves the 1.6° safe envelope of docs/SAFETY.md (measured 5.06°). A dead controller
+  is covered by the hot standby instead (tests/faults/test_standby.py: 0.029°).
 """
 
 from __future__ import annotations
@@ -116,6 +118,7 @@ def test_controller_killed_mid_run_nulls_the_valve_and_keeps_the_boom_safe() -> 
         assert creep_m < 1.0e-3                        # the closed valve holds the cylinder
         assert np.max(np.abs(stroke)) < 0.097          # inside the soft limits
         assert roll_deg.max() < bound_deg
+        assert roll_deg.max() > 1.6  # out of the safe envelope: why the standby exists
     finally:
         graph.executor.remove_node(probe)
         probe.destroy_node()

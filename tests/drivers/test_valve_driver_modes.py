@@ -3,13 +3,15 @@ override, monitor-only, soft stroke limits, and what /diagnostics says in each.
 
 Launch-free: one rclpy Context per test, discovery off, the test node publishes /clock itself
 (the driver runs on simulated time from config/valve_driver.yaml); every spin is bounded and
-waits for an event (a message, a service answer, the driver's watchdog tick at a given time).
+waits for an event (a message, a service answer, the driver's clock at a given time with no
+timer due).
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -75,10 +77,26 @@ class Rig:
             self.ex.spin_once(timeout_sec=0.02)
         return cond()
 
+    def settled_at(self, ns: int) -> bool:
+        """The driver's clock reads ns and none of its timers is due: every timer callback
+        for that time has run (the watchdog's deadline and tick timers fire only when due, not
+        every period, so there may be none to wait for)."""
+        if self.node.get_clock().now().nanoseconds != ns:
+            return False
+        for timer in self.node.timers:
+            until = timer.time_until_next_call()  # ns; None while cancelled
+            if until is not None and until <= 0:
+                return False
+        return True
+
+    def last_applied_at(self, ns: int) -> bool:
+        """The latest applied message is stamped ns."""
+        return bool(self.applied) and ns_of(self.applied[-1].header.stamp) == ns
+
     def set_time(self, ns: int) -> None:
-        """Publish /clock and wait until the driver's watchdog has ticked at that time."""
+        """Publish /clock and wait until the driver has seen that time and acted on it."""
         self.clock.publish(Clock(clock=t_msg(ns)))
-        assert self.spin_until(lambda: self.node.last_tick_ns == ns)
+        assert self.spin_until(lambda: self.settled_at(ns))
 
     def command(self, ns: int, v: float, enabled: bool = True) -> ValveCommand:
         n = len(self.applied)
@@ -139,6 +157,8 @@ def test_watchdog_nulls_within_one_period_after_the_deadline(ctx: Context,
         for k in range(4):
             a = r.period(T0_NS + k * PERIOD_NS, 2.0)
             assert (a.voltage_v, a.enabled) == (2.0, True)
+        # while commands flow no watchdog timer fires: the tick ran only before the first one
+        assert r.node.last_tick_ns == T0_NS
         t_last = T0_NS + 3 * PERIOD_NS
         n = len(r.applied)
         k = 4
@@ -162,6 +182,37 @@ def test_watchdog_nulls_within_one_period_after_the_deadline(ctx: Context,
         # the controller is back
         a = r.command(t_null + PERIOD_NS, 1.0)
         assert (a.voltage_v, a.enabled) == (1.0, True) and not r.node.logic.tripped
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("new_deadline_s", [0.001, 0.003])
+def test_a_deadline_changed_at_run_time_counts_from_the_last_command(
+        ctx: Context, new_deadline_s: float) -> None:
+    """deadline_s set while the (2 ms) deadline is armed: the trip comes at the last
+    command + the new deadline, neither at the old one nor later; the next command re-arms
+    the deadline with the new value."""
+    r = Rig(ctx)
+    deadline_ns = round(new_deadline_s * 1e9)
+    try:
+        k = 0
+        for k in range(4):
+            assert r.period(T0_NS + k * PERIOD_NS, 2.0).enabled
+        (res,) = r.node.set_parameters([Parameter("deadline_s", value=new_deadline_s)])
+        assert res.successful
+        for _ in range(2):
+            t_last = T0_NS + k * PERIOD_NS
+            while not r.node.logic.tripped:
+                k += 1
+                assert k < 40, "no trip 8 ms after the last command"
+                r.set_time(T0_NS + k * PERIOD_NS)
+            assert r.node.logic.stats.last_trip_ns == t_last + deadline_ns
+            # the null of the trip, stamped with it, is the last applied message
+            t_trip = t_last + deadline_ns
+            assert r.spin_until(partial(r.last_applied_at, t_trip))
+            assert (r.applied[-1].voltage_v, r.applied[-1].enabled) == (0.0, False)
+            a = r.command(T0_NS + k * PERIOD_NS, 1.0)  # the controller is back, same period
+            assert (a.voltage_v, a.enabled) == (1.0, True)
     finally:
         r.close()
 

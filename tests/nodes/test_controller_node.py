@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -158,6 +159,15 @@ class Bench:
 
 def _ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def settled(node: Node, t_ns: int) -> bool:
+    """The node's clock reads t_ns and none of its timers is due: the timer callbacks for
+    that time have run."""
+    if node.get_clock().now().nanoseconds != t_ns:
+        return False
+    return all((until := timer.time_until_next_call()) is None or until > 0
+               for timer in node.timers)
 
 
 @pytest.fixture
@@ -344,3 +354,104 @@ def test_invalid_timeout_parameter_refuses_to_start() -> None:
                 Parameter("state_timeout_s", value=-1.0)])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_the_staleness_timer_waits_while_inputs_flow_and_holds_when_they_stop() -> None:
+    """The controller's staleness timer (half the 5 ms timeout) is restarted by the periods
+    computed from good inputs before it falls due, so it never fires while they flow; when
+    they stop it publishes the hold, stamped with the clock, after the timeout and within one
+    timer period more."""
+    b = Bench(with_setpoint=False)
+    period_ns = 2_500_000  # 0.5 x min(setpoint_timeout_s, state_timeout_s)
+    timeout_ns = 5_000_000
+    try:
+        (timer,) = b.controller.timers
+        t = 0
+        for k in range(1, 21):
+            t = k * DT_NS
+            sp = CylinderSetpoint(valid=True)
+            sp.header.frame_id = "boom_cylinder"
+            cmd = b.period(t, setpoint=sp)
+            assert cmd is not None and cmd.enabled
+            # not due before the next period: it never fires while the inputs flow
+            assert DT_NS < timer.time_until_next_call() <= period_ns
+        t_last = t
+        b.commands.clear()
+        k = 0
+        while not b.controller.hold.holding:
+            k += 1
+            assert k <= 40, "no hold 20 ms after the inputs stopped"
+            now = t_last + k * DT_NS
+            b.clock(now)
+            assert b.spin_until(partial(settled, b.controller, now))
+        assert b.spin_until(lambda: bool(b.commands))
+        (t_hold,) = b.commands
+        assert t_hold == t_last + k * DT_NS
+        assert t_last + timeout_ns < t_hold <= t_last + timeout_ns + period_ns
+        assert not b.commands[t_hold].enabled and b.commands[t_hold].voltage_v == 0.0
+        assert b.controller.hold.holding and b.controller.hold.reason == "state stale"
+    finally:
+        b.close()
+
+
+def test_after_a_backward_clock_jump_the_staleness_timer_still_holds() -> None:
+    """/clock jumps back while the inputs stop: the timer (restarted by every good period,
+    so it never fired before) still notices the silence at the new time."""
+    b = Bench(with_setpoint=False)
+    try:
+        t0 = 1_000_000_000
+        for k in range(20):  # the first period at 1 s is a hold: nothing came for 1 s before
+            sp = CylinderSetpoint(valid=True)
+            sp.header.frame_id = "boom_cylinder"
+            cmd = b.period(t0 + k * DT_NS, setpoint=sp)
+            assert cmd is not None and (cmd.enabled or k == 0)
+        b.commands.clear()
+        t_back = 100_000_000
+        k = 0
+        while "stale" not in b.controller.hold.reason:
+            assert k <= 40, "no hold 20 ms after the jump"
+            now = t_back + k * DT_NS
+            b.clock(now)
+            assert b.spin_until(partial(settled, b.controller, now))
+            k += 1
+        assert b.spin_until(lambda: bool(b.commands))
+        assert all(t < t0 for t in b.commands)  # stamped with the clock after the jump
+        assert b.controller.time_jumps == 1 and b.controller.hold.holding
+    finally:
+        b.close()
+
+
+def test_the_setpoint_staleness_timer_waits_while_inputs_flow_and_holds_when_they_stop() -> None:
+    """The same for the setpoint node: its timer never falls due while good periods come and,
+    when roll and state stop, publishes valid = false after the timeout, within one timer
+    period more."""
+    b = Bench()
+    period_ns = 2_500_000  # 0.5 x min(roll_timeout_s, state_timeout_s)
+    timeout_ns = 5_000_000
+    try:
+        sp_node = b.setpoint
+        assert sp_node is not None
+        (timer,) = sp_node.timers
+        t = 0
+        for k in range(1, 21):
+            t = k * DT_NS
+            cmd = b.period(t, roll_rad=0.01)
+            assert cmd is not None and cmd.enabled and b.setpoints[t].valid
+            assert DT_NS < timer.time_until_next_call() <= period_ns  # not due: never fires
+        t_last = t
+        b.setpoints.clear()
+        k = 0
+        while not sp_node.hold.holding:
+            k += 1
+            assert k <= 40, "no hold 20 ms after the inputs stopped"
+            now = t_last + k * DT_NS
+            b.clock(now)
+            assert b.spin_until(partial(settled, sp_node, now))
+        assert b.spin_until(lambda: bool(b.setpoints))
+        (t_hold,) = b.setpoints
+        assert t_hold == t_last + k * DT_NS
+        assert t_last + timeout_ns < t_hold <= t_last + timeout_ns + period_ns
+        assert not b.setpoints[t_hold].valid
+        assert sp_node.hold.holding and sp_node.hold.reason == "state stale"
+    finally:
+        b.close()

@@ -238,21 +238,43 @@ NO_READING, OUT_OF_RANGE, INVALID, NO_COMMUNICATION = 2, 3, 6, 1  # RollEstimate
     (math.nan, NO_READING), (math.inf, NO_READING), (-math.inf, OUT_OF_RANGE),
     (20.0, OUT_OF_RANGE), (0.0, OUT_OF_RANGE), (-0.3, OUT_OF_RANGE), (5.0, OUT_OF_RANGE),
 ])
-def test_bad_reading_holds_the_last_good_roll_then_invalid(
+def test_bad_reading_leaves_the_other_sensor_and_the_centre_height(
     harness: Harness, bad: float, status: int
 ) -> None:
-    """5 m is inside the laser's range but above max_height_m (4 m): absurd for a boom."""
-    harness.send(Time(sec=1), 0.7, 0.5)
+    """Single-sensor mode (config: single_sensor_max_s 5 s); 5 m is inside the laser's range
+    but above max_height_m (4 m): absurd for a boom."""
+    harness.send(Time(sec=1), 0.7, 0.5)  # centre height 0.6 m
     harness.send(Time(sec=1, nanosec=500_000), 0.7, bad)
-    harness.send(Time(sec=1, nanosec=300_000_000), 0.7, bad)  # 0.3 s > hold_max_s 0.2 s
-    first, held, late = harness.wait_rolls(3)
-    assert held.valid and held.held_for_s == pytest.approx(5e-4)
-    assert list(held.sensor_valid) == [False, False]  # no roll from one sensor
-    assert list(held.sensor_status) == [0, status]
-    assert held.roll_rad == first.roll_rad and held.roll_rate_rad_s == 0.0
-    assert all(math.isfinite(x) for x in held.heights_m)
-    assert not late.valid and late.held_for_s == pytest.approx(0.3)
-    assert late.roll_rad == first.roll_rad
+    harness.send(Time(sec=1, nanosec=1_000_000), 0.69, bad)
+    _, single, single2 = harness.wait_rolls(3)
+    assert single.valid and single.held_for_s == 0.0
+    assert list(single.sensor_valid) == [True, False]  # the roll of the left sensor alone
+    assert list(single.sensor_status) == [0, status]
+    assert single2.roll_rad == pytest.approx(math.atan((f32(0.69) - 0.6) / 13.0), rel=1e-6)
+    assert all(math.isfinite(x) for x in single2.heights_m)
+
+
+@pytest.mark.parametrize(("bad", "status"), [(math.nan, NO_READING), (5.0, OUT_OF_RANGE)])
+def test_bad_reading_holds_the_last_good_roll_then_invalid(
+    ctx: Context, bad: float, status: int
+) -> None:
+    """single_sensor_max_s 0: fewer than two good sensors hold the roll for hold_max_s."""
+    h = Harness(ctx, cli_args=["--ros-args", "--params-file", str(CONFIG)],
+                parameter_overrides=[Parameter("single_sensor_max_s", value=0.0)])
+    try:
+        h.send(Time(sec=1), 0.7, 0.5)
+        h.send(Time(sec=1, nanosec=500_000), 0.7, bad)
+        h.send(Time(sec=1, nanosec=300_000_000), 0.7, bad)  # 0.3 s > hold_max_s 0.2 s
+        first, held, late = h.wait_rolls(3)
+        assert held.valid and held.held_for_s == pytest.approx(5e-4)
+        assert list(held.sensor_valid) == [False, False]  # no roll from one sensor
+        assert list(held.sensor_status) == [0, status]
+        assert held.roll_rad == first.roll_rad and held.roll_rate_rad_s == 0.0
+        assert all(math.isfinite(x) for x in held.heights_m)
+        assert not late.valid and late.held_for_s == pytest.approx(0.3)
+        assert late.roll_rad == first.roll_rad
+    finally:
+        h.close()
 
 
 def test_wrong_frame_id_is_invalid(harness: Harness) -> None:
@@ -264,7 +286,7 @@ def test_wrong_frame_id_is_invalid(harness: Harness) -> None:
     r2.header.stamp, r2.header.frame_id = r.header.stamp, "boom_height_right"
     harness.right.publish(r2)
     est = harness.wait_rolls(2)[1]
-    assert list(est.sensor_status) == [INVALID, 0] and est.held_for_s > 0.0
+    assert list(est.sensor_status) == [INVALID, 0] and list(est.sensor_valid) == [False, True]
 
 
 def test_malformed_range_limits_are_invalid(harness: Harness) -> None:
@@ -310,7 +332,7 @@ def test_diagnostics_one_status_per_sensor_and_the_estimate(ctx: Context) -> Non
         h.send(Time(sec=1, nanosec=1_000_000), 0.6, 0.5)
         rolls = h.wait_rolls(3)
         assert [r.valid for r in rolls] == [True, True, True]
-        assert [r.held_for_s for r in rolls] == [0.0, 5e-4, 0.0]
+        assert [sum(r.sensor_valid) for r in rolls] == [2, 1, 2]  # single-sensor mode
         # reports: at the start, on each change (held, fresh again) and every 3 periods
         assert spin_until(h.executor, lambda: len(h.diags) >= 3)
         names = [s.name for s in h.diags[1].status]
@@ -318,14 +340,17 @@ def test_diagnostics_one_status_per_sensor_and_the_estimate(ctx: Context) -> Non
                          "right", "roll_estimator: roll estimate"]
         left, right, est = h.diags[1].status
         assert (left.level, left.message) == (b"\x02", "NO_READING for 0.0000 s")
-        assert (est.level, est.message) == (b"\x01", "held for 0.0005 s (hold_max_s 0.2 s)")
+        assert (est.level, est.message) == (
+            b"\x01", "single sensor right, centre height 0.5500 m held for 0.0005 s "
+            "(single_sensor_max_s 5 s)")
         assert right.level == b"\x00" and right.message == "OK"
         left, right, est = h.diags[-1].status
         values = {kv.key: kv.value for kv in left.values}
         assert values["no_reading"] == "1" and values["ok"] == "2"
         assert left.level == b"\x01" and left.message == "OK; 1 faulty periods in the last 3"
         ev = {kv.key: kv.value for kv in est.values}
-        assert ev["periods"] == "3" and ev["periods_held"] == "1" and ev["unpaired_dropped"] == "1"
+        assert ev["periods"] == "3" and ev["periods_single"] == "1"
+        assert ev["periods_held"] == "0" and ev["unpaired_dropped"] == "1"
         assert est.level == b"\x00" and est.message == "fresh, 2 of 2 sensors used"
         assert h.diags[-1].header.stamp == Time(sec=1, nanosec=1_000_000)
     finally:
@@ -350,7 +375,7 @@ def test_silent_sensor_completes_the_period_without_it(ctx: Context) -> None:
         assert list(keep.sensor_status) == [0, 0] and keep.valid and keep.held_for_s == 0.0
         assert keep.roll_rad == first.roll_rad  # the left sensor's last reading reused
         assert list(silent.sensor_status) == [NO_COMMUNICATION, 0]
-        assert silent.valid and silent.held_for_s == pytest.approx(0.014)
+        assert silent.valid and list(silent.sensor_valid) == [False, True]  # single sensor
         assert not h.node.pairer.live[0] and h.node.pairer.partial == 3
         h.send(Time(sec=1, nanosec=20_000_000), 0.6, 0.5)  # back: live again, fresh
         assert h.wait_rolls(5)[4].held_for_s == 0.0 and h.node.pairer.live[0]

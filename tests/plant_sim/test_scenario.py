@@ -717,7 +717,8 @@ def test_fault_scenarios_load(path: Path) -> None:
     s = load_scenario(path)
     assert s.name == path.stem and s.description and len(s.faults) == 1
     assert s.duration_s == 10.0 and s.plant_scales["bulk_modulus_scale"] == 1.4
-    assert s.faults[0].start_s == 5.0
+    # the test-condition-1 files: fault at 5 s; the field-like one at 3 s
+    assert s.faults[0].start_s == (5.0 if path.stem.startswith("tc1_") else 3.0)
     assert "fault:" in s.describe()
 
 

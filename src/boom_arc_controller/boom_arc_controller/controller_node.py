@@ -31,11 +31,11 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
 from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
@@ -125,8 +125,8 @@ SCHEMA = Schema(
     cross_checks=(_theta_order,),
 )
 
-RELIABLE = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
-                      history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+RELIABLE = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 SETPOINT, STATE = 0, 1
 VALVE_NOT_APPLIED = ("valve not driven (/boom/valve/applied enabled = false: disabled, watchdog, "
                      "override, monitor-only or stroke soft limit)")
@@ -167,9 +167,9 @@ class ControllerNode(Node):
         self._last_out_ns = -1
         self._count = 0
         self._shadow_u = 0.0
-        self.pub_cmd = self.create_publisher(ValveCommand, "/boom/valve/command", RELIABLE)
+        self.pub_cmd = self.create_publisher(ValveCommand, "/boom/valve/command", PUBLISH_QOS)
         self.pub_status = self.create_publisher(ControllerStatus, "/boom/controller/status",
-                                                RELIABLE)
+                                                PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         self.create_subscription(CylinderSetpoint, "/boom/cylinder/setpoint",
@@ -185,6 +185,7 @@ class ControllerNode(Node):
         now = clock.now().nanoseconds
         for f in self._fresh:
             f.start(now)
+        self._period_ns = round(v["control_period_s"] * 1e9)
         self._timer = self.create_timer(
             0.5 * min(v["setpoint_timeout_s"], v["state_timeout_s"]), self._on_timer)
 
@@ -226,7 +227,8 @@ class ControllerNode(Node):
     # --- inputs
     def _on_applied(self, msg: ValveCommand) -> None:
         key = stamp_ns(msg)
-        if key not in self._sent_enabled:
+        sent = self._sent_enabled
+        if not (sent and sent[-1] == key) and key not in sent:  # usually the latest one
             return  # not a command of ours that asked to drive the valve
         if not msg.enabled and not self.valve_not_applied:
             self.valve_not_applied = True
@@ -265,6 +267,20 @@ class ControllerNode(Node):
         elif self._fresh[1 - slot].stale(now):
             self._publish_hold(msg.header.stamp, key, f"{('setpoint', 'state')[1 - slot]} stale")
 
+    def _rearm_staleness_timer(self) -> None:
+        """A period computed from good inputs: keep the staleness timer from firing.
+
+        Restarted (a full timer period from now) only when it would fall due before the
+        next period's output: a restart is an executor event with rclpy's EventsExecutor
+        (rcl's on-reset callback), as costly as the timer firing. After the inputs stop the
+        timer fires within one timer period and, at every firing, holds once they are stale:
+        within timeout_s + timer period of the last good message, as with a free-running
+        timer.
+        """
+        until = self._timer.time_until_next_call()
+        if until is not None and until <= self._period_ns:
+            self._timer.reset()
+
     def _on_timer(self) -> None:
         now = self._now_ns()
         if now <= self._last_out_ns:
@@ -289,6 +305,7 @@ class ControllerNode(Node):
             self._publish_hold(sp.header.stamp, key, str(problem),
                                state if good_state else None)
             return
+        self._rearm_staleness_timer()
         sample = SetpointSample(sp.position_m, sp.velocity_m_s, sp.acceleration_m_s2,
                                 sp.jerk_m_s3, 0.0)
         if self.valve_not_applied:

@@ -106,8 +106,11 @@ class InputBounds:
         return self.pressure_max_pa - self.pressure_min_pa
 
 
+_NUMBER_TYPES = (int, float)  # a tuple: `int | float` would build a union at every call
+
+
 def _number(name: str, value: float, lo: float, hi: float, unit: str) -> Rejection | None:
-    if not isinstance(value, int | float) or not math.isfinite(value):
+    if not isinstance(value, _NUMBER_TYPES) or not math.isfinite(value):
         return Rejection("non_finite", f"{name} = {value!r}: must be a finite number")
     if not lo <= value <= hi:
         return Rejection("out_of_range", f"{name} = {value!r}: allowed [{lo:g}, {hi:g}] {unit}")

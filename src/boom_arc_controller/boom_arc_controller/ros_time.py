@@ -16,7 +16,23 @@ from rclpy.duration import Duration
 
 from .guard import BackwardJump
 
-__all__ = ["JumpWatchedClock"]
+__all__ = ["JumpWatchedClock", "now_ns_of"]
+
+
+def now_ns_of(clock: Any) -> Callable[[], int]:
+    """A function returning the time of an rclpy Clock in ns: ``clock.now().nanoseconds``.
+
+    Reads the clock's rcl handle directly. Same value, but without the rclpy Time object
+    that ``Clock.now()`` builds on every call (2.8 µs against 0.7 µs here; the nodes read
+    the clock a few times per 0.5 ms control period).
+    """
+    get_now = clock.handle.get_now
+
+    def now_ns() -> int:
+        t: int = get_now().nanoseconds
+        return t
+
+    return now_ns
 
 
 class JumpWatchedClock:
@@ -29,6 +45,7 @@ class JumpWatchedClock:
 
     def __init__(self, node: Any, on_back: Callable[[int], None]) -> None:
         self._clock = node.get_clock()
+        self._clock_ns = now_ns_of(self._clock)
         self._on_back = on_back
         self._watch = BackwardJump(0.0)
         self._jumped = False
@@ -43,7 +60,7 @@ class JumpWatchedClock:
 
     def now_ns(self) -> int:
         """The clock's time in ns, after running the reset if it jumped back since last time."""
-        now: int = self._clock.now().nanoseconds
+        now = self._clock_ns()
         if self._watch.check(now) or self._jumped:
             self._jumped = False
             self._on_back(now)

@@ -30,10 +30,10 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
 from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
@@ -98,8 +98,8 @@ SCHEMA = Schema(
     ),
 )
 
-RELIABLE = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
-                      history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+RELIABLE = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 ROLL, STATE = 0, 1
 
 
@@ -125,7 +125,7 @@ class SetpointNode(Node):
         self.blend = ReengageBlend(v["reengage_time_s"], v["control_period_s"])
         self._last_out_ns = -1
         self._periods = 0
-        self.pub = self.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", RELIABLE)
+        self.pub = self.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         self.create_subscription(RollEstimate, "/boom/roll",
@@ -140,6 +140,7 @@ class SetpointNode(Node):
         now = clock.now().nanoseconds
         for f in self._fresh:
             f.start(now)
+        self._period_ns = round(v["control_period_s"] * 1e9)
         self._timer = self.create_timer(
             0.5 * min(v["roll_timeout_s"], v["state_timeout_s"]), self._on_timer)
 
@@ -229,6 +230,20 @@ class SetpointNode(Node):
             self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
                                filter_ran=ran)
 
+    def _rearm_staleness_timer(self) -> None:
+        """A period computed from good inputs: keep the staleness timer from firing.
+
+        Restarted (a full timer period from now) only when it would fall due before the
+        next period's output: a restart is an executor event with rclpy's EventsExecutor
+        (rcl's on-reset callback), as costly as the timer firing. After the inputs stop the
+        timer fires within one timer period and, at every firing, holds once they are stale:
+        within timeout_s + timer period of the last good message, as with a free-running
+        timer.
+        """
+        until = self._timer.time_until_next_call()
+        if until is not None and until <= self._period_ns:
+            self._timer.reset()
+
     def _on_timer(self) -> None:
         now = self._now_ns()
         if now <= self._last_out_ns:
@@ -290,6 +305,7 @@ class SetpointNode(Node):
         out.valid = True
         self.pub.publish(out)
         self._last_out_ns = key
+        self._rearm_staleness_timer()
         if self.hold.run():
             self.get_logger().info("inputs good again: setpoint re-engages from the cylinder")
             self._diagnostics(out.header.stamp)

@@ -85,9 +85,11 @@ SCHEMA = Schema(
         Param("deadline_s", 0.002, "Command deadline: a controller command older than this "
               "nulls the valve and reports ERROR (4 control periods of 0.5 ms)", unit="s",
               min=0.0, max=1.0, exclusive_min=True),
-        Param("watchdog_period_s", 0.0005, "Period of the deadline check on the node's clock "
-              "(the paper's control period; the null comes at most this long after the "
-              "deadline)", unit="s", min=0.0, max=0.1, exclusive_min=True, read_only=True),
+        Param("watchdog_period_s", 0.0005, "Period of the watchdog's tick on the node's clock "
+              "(the paper's control period): while tripped it answers every period with 0 V "
+              "until commands return, and it runs before the first command; the deadline "
+              "itself is a timer restarted by every command", unit="s", min=0.0, max=0.1,
+              exclusive_min=True, read_only=True),
         Param("manual_deadline_s", 0.2, "In override, an operator command older than this "
               "nulls the valve (operator inputs arrive at 10-50 Hz)", unit="s", min=0.0,
               max=10.0, exclusive_min=True),

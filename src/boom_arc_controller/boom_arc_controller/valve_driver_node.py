@@ -10,10 +10,13 @@ the valve voltage with `boom_arc_controller.valve_driver.ValveLogic`, writes it 
 The applied message goes out for every command received, in every lifecycle state; the valve is
 at 0 V in every state but active. Also:
 
-- a watchdog timer at ``watchdog_period_s`` on the node's clock (simulated time in lockstep):
-  once no command has arrived for ``deadline_s`` it writes 0 V, publishes an applied 0 V
-  message stamped with the clock, at every period until commands return, and reports ERROR on
-  ``/diagnostics``;
+- a command deadline watchdog on the node's clock (simulated time in lockstep): a timer of
+  period ``deadline_s``, restarted by every command, so it only fires when no command has
+  arrived for ``deadline_s``; then it writes 0 V, reports ERROR on ``/diagnostics`` and starts
+  a tick timer at ``watchdog_period_s`` that publishes an applied 0 V message stamped with the
+  clock every period until commands return (the next command stops it and re-arms the
+  deadline). The tick timer also runs before the first command after activation (override
+  before any command);
 - operator override: service ``~/override`` (std_srvs/SetBool) and topic
   ``/boom/valve/manual`` (ValveCommand): while on, the operator's command goes to the valve;
 - ``monitor_only`` parameter: the controller runs, the valve stays at 0 V;
@@ -35,7 +38,6 @@ from typing import Any
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import SetBool
 
 from boom_msgs.msg import CylinderState, ValveCommand
@@ -46,15 +48,16 @@ from boom_sensors.ros_params import (
     diagnostics_message,
     run_node,
 )
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 
+from .ros_time import now_ns_of
 from .valve_backends import ValveBackend, open_backend
 from .valve_driver import SCHEMA, Decision, ValveCounters, ValveLogic, mode_level
 
 __all__ = ["QOS", "SCHEMA", "ValveDriverNode", "diagnostic_status", "main"]
 
-QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
-)
+QOS = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 
 
 def _ns(t: Time) -> int:
@@ -128,17 +131,27 @@ class ValveDriverNode(LifecycleNode):
         self.decisions = 0
         self._trips_reported = 0
         self.last_tick_ns: int | None = None
-        """Node-clock time of the latest watchdog tick (tests wait for it)."""
+        """Node-clock time of the latest watchdog tick."""
+        self._now_ns = now_ns_of(self.get_clock())
         self._out = ValveCommand()
         self._out.header.frame_id = "boom_valve"
-        self._pub = self.create_publisher(ValveCommand, v["applied_topic"], QOS)
+        self._pub = self.create_publisher(ValveCommand, v["applied_topic"], PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(ValveCommand, v["command_topic"], self._on_command, QOS)
         self.create_subscription(ValveCommand, v["manual_topic"], self._on_manual, QOS)
         self.create_subscription(CylinderState, v["cylinder_state_topic"], self._on_state, QOS)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(SetBool, "~/override", self._on_override)
-        self._watchdog = self.create_timer(v["watchdog_period_s"], self._on_tick)
+        # the watchdog's two timers (docs/DRIVERS.md): the deadline, restarted by every command,
+        # and the per-period tick, running only while the deadline is not armed (tripped, or
+        # no command since activation); so neither fires while commands flow
+        self._ticking = False
+        self._tick_timer = self.create_timer(v["watchdog_period_s"], self._on_tick,
+                                             autostart=False)
+        self._deadline_timer = self.create_timer(v["deadline_s"], self._on_deadline,
+                                                 autostart=False)
+        self._deadline_timer.timer_period_ns = self.logic.deadline_ns  # exact, not float-cut
+        self._start_ticking()
         guard_change_state(self)
         if v["autostart"]:
             if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
@@ -150,8 +163,30 @@ class ValveDriverNode(LifecycleNode):
     # --- parameters and lifecycle -------------------------------------------------------------
 
     def _apply(self, values: dict[str, Any]) -> None:
+        old_deadline_ns = self.logic.deadline_ns
         self.logic.configure(values)
         self.values = values
+        if self.logic.deadline_ns != old_deadline_ns:
+            self._deadline_timer.timer_period_ns = self.logic.deadline_ns
+            # an armed deadline counts from the last command with the old period: check every
+            # period instead until the next command re-arms it with the new one
+            self._start_ticking()
+
+    # --- watchdog timers ----------------------------------------------------------------------
+
+    def _start_ticking(self) -> None:
+        """Disarm the deadline timer; the tick timer checks and answers every period."""
+        self._deadline_timer.cancel()
+        if not self._ticking:
+            self._ticking = True
+            self._tick_timer.reset()
+
+    def _arm_deadline(self) -> None:
+        """A command arrived: the deadline counts from now, the tick timer stops."""
+        if self._ticking:
+            self._ticking = False
+            self._tick_timer.cancel()
+        self._deadline_timer.reset()
 
     def _null_backend(self) -> None:
         if self.backend is not None:
@@ -173,6 +208,7 @@ class ValveDriverNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Let commands through; the watchdog arms on the first command."""
         self.logic.reset_watchdog()
+        self._start_ticking()
         self.logic.active = True
         self.state = "active"
         return TransitionCallbackReturn.SUCCESS
@@ -243,13 +279,17 @@ class ValveDriverNode(LifecycleNode):
         self._report(stamp, d.mode, force=trips != self._trips_reported)  # a trip: at once
         self._trips_reported = trips
 
-    def _now_ns(self) -> int:
-        return int(self.get_clock().now().nanoseconds)
-
     def _on_command(self, cmd: ValveCommand) -> None:
-        d = self.logic.command(cmd.voltage_v, cmd.enabled, _ns(cmd.header.stamp), self._now_ns())
-        self._last_stamp = cmd.header.stamp
-        self._drive(cmd.header.stamp, d)
+        stamp = cmd.header.stamp
+        d = self.logic.command(cmd.voltage_v, cmd.enabled, _ns(stamp), self._now_ns())
+        self._arm_deadline()  # after the clock read: it fires at or after that + deadline
+        self._last_stamp = stamp
+        self._drive(stamp, d)
+
+    def _on_deadline(self) -> None:
+        """No command for deadline_s: trip now, then answer every period until one arrives."""
+        self._start_ticking()
+        self._on_tick()
 
     def _on_tick(self) -> None:
         now = self.get_clock().now()

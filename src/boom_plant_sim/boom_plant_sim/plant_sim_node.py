@@ -35,13 +35,13 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
 from boom_arc_controller.numeric import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
 from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
 
 from .metrics import indices, window_mask
@@ -89,10 +89,8 @@ SCHEMA = Schema(
     ),
 )
 
-RELIABLE = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10,
-    durability=QoSDurabilityPolicy.VOLATILE,
-)
+RELIABLE = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 LASER_MIN_M, LASER_MAX_M = 0.05, 12.0
 """Banner LTF12 measuring range used in the Range messages [datasheet order of magnitude]."""
 
@@ -134,12 +132,12 @@ class PlantSimNode(Node):
             SCALAR_OPS, self.signals, PlantParams.from_scales(sc.plant_scales), sc.sensors,
             [sc.seed], self.layout,
         )
-        self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
-        self.pub_left = self.create_publisher(Range, "/boom/height/left", RELIABLE)
-        self.pub_right = self.create_publisher(Range, "/boom/height/right", RELIABLE)
-        self.pub_state = self.create_publisher(CylinderState, "/boom/cylinder/state", RELIABLE)
-        self.pub_truth = self.create_publisher(PlantTruth, "/sim/truth", RELIABLE)
-        self.pub_platform = self.create_publisher(PlatformMotion, "/platform/motion", RELIABLE)
+        self.pub_clock = self.create_publisher(Clock, "/clock", PUBLISH_QOS)
+        self.pub_left = self.create_publisher(Range, "/boom/height/left", PUBLISH_QOS)
+        self.pub_right = self.create_publisher(Range, "/boom/height/right", PUBLISH_QOS)
+        self.pub_state = self.create_publisher(CylinderState, "/boom/cylinder/state", PUBLISH_QOS)
+        self.pub_truth = self.create_publisher(PlantTruth, "/sim/truth", PUBLISH_QOS)
+        self.pub_platform = self.create_publisher(PlatformMotion, "/platform/motion", PUBLISH_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
         self._msgs = (Clock(), Range(), Range(), CylinderState(), PlantTruth())
@@ -172,6 +170,9 @@ class PlantSimNode(Node):
         self._wall_start = time.perf_counter()
         self._waiting_since = time.perf_counter()
         self._current: Any = None
+        self._stamp = Time()
+        """Stamp of the current period's sample (the one whose command is awaited)."""
+        self._stamp_ns = -1
         if v["mode"] == "lockstep":
             self._timeout_timer = self.create_timer(
                 min(0.05, v["lockstep_timeout_s"] / 4.0), self._check_timeout
@@ -188,7 +189,8 @@ class PlantSimNode(Node):
         m = self.rig.measure()
         self._current = m
         t = m.k * self.dt
-        stamp = time_msg(t)
+        stamp = self._stamp = time_msg(t)
+        self._stamp_ns = stamp_of(stamp)
         clock, left, right, state, _truth = self._msgs
         clock.clock = stamp
         self.pub_clock.publish(clock)
@@ -257,9 +259,11 @@ class PlantSimNode(Node):
         self._u_max = max(self._u_max, abs(u_now))
         force = self.rig.params.area_m2 * m.load_pressure_pa
         self._f_max = max(self._f_max, abs(force))
-        if m.k % self.values["truth_every"] == 0:
+        # /sim/truth only when someone listens (recorder, rerun_view, tests): unmatched, the
+        # message would reach nobody, and building and publishing it costs ~2 % of a period
+        if m.k % self.values["truth_every"] == 0 and self.pub_truth.get_subscription_count():
             tr = self._msgs[4]
-            tr.header.stamp = time_msg(m.k * self.dt)
+            tr.header.stamp = self._stamp  # m is the current sample: its stamp
             tr.step = m.k
             tr.roll_to_target_rad = m.roll_to_target_rad
             tr.boom_roll_rad = m.boom_roll_rad
@@ -278,7 +282,7 @@ class PlantSimNode(Node):
         self.u_latest = u
         if self.values["mode"] != "lockstep" or self.finished or self._current is None:
             return
-        if stamp_of(msg.header.stamp) != stamp_of(time_msg(self._current.k * self.dt)):
+        if stamp_of(msg.header.stamp) != self._stamp_ns:
             return  # a late command for a period already declared lost
         self._finish_period(u)
 

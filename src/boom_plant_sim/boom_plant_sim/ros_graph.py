@@ -5,6 +5,7 @@ ros2 launch is not installable from PyPI, so this is the bring-up command:
     boom_graph run     --scenario config/scenarios/paper_tc1.yaml --controller arc [--processes]
     boom_graph compare --scenario config/scenarios/paper_tc1.yaml        (ARC vs PI vs passive)
     boom_graph run     --scenario ... --record runs/tc1 [--record-topics "/boom/roll ..."]
+    boom_graph run     --scenario ... --standby      (a hot-standby controller, docs/SAFETY.md)
 
 Nodes: roll_estimator (boom_sensors), setpoint, controller, valve_driver (boom_arc_controller),
 plant_sim (boom_plant_sim); each gets ``--params-file config/<node>.yaml``. By default all five
@@ -13,7 +14,11 @@ run in this process on one rclpy EventsExecutor; ``--processes`` starts each as 
 node dies. The graph runs on its own ROS domain (``--domain-id``, default 77) so that it does
 not meet other graphs on the machine. ``--record BAG`` adds the recorder (boom_tools) with
 ``config/recorder.yaml``: in one process it is created before the other nodes, so the bag holds
-the run from period 0 (docs/RECORDING.md).
+the run from period 0 (docs/RECORDING.md). ``--standby`` adds a second controller
+(``controller_standby``: the controller executable renamed and remapped, with
+``config/controller.yaml``'s values) and the command_mux in front of the valve driver
+(``config/command_mux.yaml``; the driver then listens to the mux): if the primary controller
+dies, the standby's commands take over (docs/SAFETY.md "Hot standby").
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ import rclpy
 
 from boom_arc_controller.controllers import CONTROLLER_NAMES
 
-__all__ = ["NODES", "Graph", "main", "run_in_process", "run_in_processes"]
+__all__ = ["NODES", "STANDBY_NODES", "Graph", "main", "run_in_process", "run_in_processes",
+           "standby_setup"]
 
 REPO = Path(__file__).resolve().parents[3]
 NODES = (
@@ -44,6 +50,46 @@ NODES = (
     ("valve_driver", "boom_arc_controller.valve_driver_node", "ValveDriverNode"),
     ("plant_sim", "boom_plant_sim.plant_sim_node", "PlantSimNode"),
 )
+
+
+STANDBY_NODES = (
+    ("controller_standby", "boom_arc_controller.controller_node", "ControllerNode"),
+    ("command_mux", "boom_arc_controller.command_mux_node", "CommandMuxNode"),
+)
+"""What ``standby=True`` adds: a second controller and the command mux."""
+
+
+def standby_setup(
+    config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None
+) -> tuple[dict[str, list[str]], dict[str, dict[str, Any]]]:
+    """ROS arguments and parameter values of the hot-standby set-up.
+
+    Returns ``(remaps, params)``: per node name the ``-r`` remapping arguments, and
+    ``overrides`` with the set-up's values added. The standby controller is the ``controller``
+    executable renamed ``controller_standby`` with its command and status topics remapped; its
+    parameters are ``config/controller.yaml``'s values (that file's key is ``controller``, so
+    it does not apply to the renamed node by itself), then the primary's overrides (the same
+    law), then its own. The valve driver listens to the mux.
+    """
+    import yaml
+
+    from boom_arc_controller.command_mux_node import SCHEMA as MUX
+
+    mux = MUX.defaults()
+    mux_file = config_dir / "command_mux.yaml"
+    if mux_file.is_file():
+        mux.update(yaml.safe_load(mux_file.read_text())["command_mux"]["ros__parameters"])
+    ctrl = yaml.safe_load((config_dir / "controller.yaml").read_text())
+    remaps = {"controller_standby": [
+        "-r", "__node:=controller_standby",
+        "-r", f"{mux['primary_topic']}:={mux['standby_topic']}",
+        "-r", "/boom/controller/status:=/boom/controller_standby/status"]}
+    given = overrides or {}
+    params = _merge({"valve_driver": {"command_topic": mux["output_topic"]}}, given)
+    params["controller_standby"] = {**ctrl["controller"]["ros__parameters"],
+                                    **given.get("controller", {}),
+                                    **given.get("controller_standby", {})}
+    return remaps, params
 
 
 def _plant_overrides(
@@ -65,10 +111,13 @@ class Graph:
         domain_id: ROS domain of the private context.
         recorder: Parameter overrides of a boom_tools recorder node created first (with
             ``config_dir/recorder.yaml``), or None for no recorder.
+        standby: Add the hot-standby controller and the command mux (`standby_setup`);
+            ``overrides`` may then name ``controller_standby`` and ``command_mux`` too.
     """
 
     def __init__(self, config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None,
-                 domain_id: int = 77, recorder: dict[str, Any] | None = None) -> None:
+                 domain_id: int = 77, recorder: dict[str, Any] | None = None,
+                 standby: bool = False) -> None:
         import importlib
 
         from rclpy.experimental import EventsExecutor
@@ -86,14 +135,19 @@ class Graph:
                     context=self.context,
                     cli_args=["--ros-args", "--params-file", str(config_dir / "recorder.yaml")],
                     parameter_overrides=[Parameter(k, value=v) for k, v in recorder.items()])
-            for name, module, cls in NODES:
+            remaps: dict[str, list[str]] = {}
+            values = dict(overrides or {})
+            if standby:
+                remaps, values = standby_setup(config_dir, values)
+            order = NODES[:-1] + (STANDBY_NODES if standby else ()) + NODES[-1:]
+            for name, module, cls in order:  # the plant last: it publishes its first sample
                 node_cls = getattr(importlib.import_module(module), cls)
-                params = [Parameter(k, value=v) for k, v in (overrides or {}).get(name, {}).items()]
+                params = [Parameter(k, value=v) for k, v in values.get(name, {}).items()]
+                args = ["--ros-args", *remaps.get(name, [])]
+                if (config_dir / f"{name}.yaml").is_file():
+                    args += ["--params-file", str(config_dir / f"{name}.yaml")]
                 self.nodes[name] = node_cls(
-                    context=self.context,
-                    cli_args=["--ros-args", "--params-file", str(config_dir / f"{name}.yaml")],
-                    parameter_overrides=params,
-                )
+                    context=self.context, cli_args=args, parameter_overrides=params)
             self.executor = EventsExecutor(context=self.context)
             for n in self.nodes.values():
                 self.executor.add_node(n)
@@ -156,6 +210,7 @@ def run_in_process(
     domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
     progress: bool = False, extra_params: dict[str, dict[str, Any]] | None = None,
     max_wall_s: float | None = None, record: dict[str, Any] | None = None,
+    standby: bool = False,
 ) -> dict[str, Any]:
     """All nodes in this process on one EventsExecutor; returns the plant's metrics.
 
@@ -166,7 +221,8 @@ def run_in_process(
     graph = Graph(config_dir, _merge({"controller": {"controller": controller},
                                       "plant_sim": _plant_overrides(scenario, duration_s,
                                                                     metrics_out, mode)},
-                                     extra_params), domain_id, recorder=record)
+                                     extra_params), domain_id, recorder=record,
+                  standby=standby)
     try:
         plant = graph.plant
         last = start = time.perf_counter()
@@ -207,6 +263,7 @@ def run_in_processes(
     scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
     domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
     extra_params: dict[str, dict[str, Any]] | None = None, record: dict[str, Any] | None = None,
+    standby: bool = False,
 ) -> dict[str, Any]:
     """Each node in its own process, as ros2 run would start it; returns the plant's metrics.
 
@@ -222,13 +279,18 @@ def run_in_processes(
                        extra_params)
         procs: dict[str, subprocess.Popen[bytes]] = {}
         nodes = list(NODES)
+        remaps: dict[str, list[str]] = {}
         if record is not None:
             nodes.insert(0, ("recorder", "boom_tools.recorder_node", "RecorderNode"))
             extra = _merge(extra, {"recorder": record})
+        if standby:
+            remaps, extra = standby_setup(config_dir, extra)
+            nodes += STANDBY_NODES
         try:
             for name, module, _ in nodes:
-                cmd = [sys.executable, "-m", module, "--ros-args", "--params-file",
-                       str(config_dir / f"{name}.yaml")]
+                cmd = [sys.executable, "-m", module, "--ros-args", *remaps.get(name, [])]
+                if (config_dir / f"{name}.yaml").is_file():
+                    cmd += ["--params-file", str(config_dir / f"{name}.yaml")]
                 for k, v in extra.get(name, {}).items():
                     cmd += ["-p", f"{k}:={json.dumps(v) if isinstance(v, str) else v}"]
                 procs[name] = subprocess.Popen(cmd, env=env)
@@ -293,6 +355,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             p.add_argument("--record-topics", default=None, metavar="TOPICS",
                            help="topics to record, separated by spaces (default: the "
                                 "recorder's 'topics' parameter, all topics of the graph)")
+        p.add_argument("--standby", action="store_true",
+                       help="add a hot-standby controller and the command_mux "
+                            "(config/command_mux.yaml; docs/SAFETY.md)")
     args = ap.parse_args(argv)
     controllers = CONTROLLER_NAMES if args.command == "compare" else (args.controller,)
     config_dir = Path(args.config_dir)
@@ -314,11 +379,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             out = str(Path(args.out) / f"{c}.json") if args.out else ""
             if args.processes:
                 m = run_in_processes(args.scenario, c, config_dir, args.duration_s,
-                                     args.domain_id, args.mode, out, record=record)
+                                     args.domain_id, args.mode, out, record=record,
+                                     standby=args.standby)
             else:
                 m = run_in_process(args.scenario, c, config_dir, args.duration_s,
                                    args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
-                                   record=record)
+                                   record=record, standby=args.standby)
             m["controller"] = c
             rows.append(m)
     except KeyboardInterrupt:

@@ -16,8 +16,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from boom_msgs.msg import CylinderState
-from boom_sensors.height_sensor_node import QOS, PolledSensorNode
+from boom_sensors.height_sensor_node import PolledSensorNode
 from boom_sensors.ros_params import run_node
+from boom_sensors.ros_qos import PUBLISH_QOS
 from boom_sensors.schema import Param, Schema, valid_topic_names
 from boom_sensors.sensor_backends import (
     CYLINDER_BACKENDS,
@@ -78,7 +79,7 @@ class CylinderSensorNode(PolledSensorNode):
         self._msg = CylinderState()
         self._msg.header.frame_id = self.values["frame_id"]
         self._msg.velocity_m_s = math.nan
-        self._pub = self.create_publisher(CylinderState, self.values["topic"], QOS)
+        self._pub = self.create_publisher(CylinderState, self.values["topic"], PUBLISH_QOS)
 
     def _open(self) -> Any:
         v = self.values

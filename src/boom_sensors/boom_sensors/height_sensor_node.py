@@ -26,10 +26,10 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Range
 
 from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
 from boom_sensors.sensor_backends import DISTANCE_BACKENDS, open_distance_backend
 
@@ -37,9 +37,8 @@ __all__ = [
     "QOS", "SCHEMA", "HeightSensorNode", "PolledSensorNode", "guard_change_state", "main",
 ]
 
-QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
-)
+QOS = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 
 SCHEMA = Schema(
     node="height_sensor",
@@ -251,7 +250,7 @@ class HeightSensorNode(PolledSensorNode):
         m.field_of_view = v["field_of_view_rad"]
         m.min_range = v["min_range_m"]
         m.max_range = v["max_range_m"]
-        self._pub = self.create_publisher(Range, v["topic"], QOS)
+        self._pub = self.create_publisher(Range, v["topic"], PUBLISH_QOS)
 
     def _open(self) -> Any:
         v = self.values

@@ -8,15 +8,17 @@ same stamp, frame "boom").
 
 Every reading is classified (`boom_sensors.sensor_health`: no communication, no reading, out of
 range, stuck, spike, invalid frame or stamp); the roll is the least-squares slope through the
-good sensors (paper eq. 1 for two: atan((h_left − h_right)/D_L)). With fewer than two good
-sensors the last good roll is held (``held_for_s``) and stays valid for ``hold_max_s``; then
+good sensors (paper eq. 1 for two: atan((h_left − h_right)/D_L)). With one good sensor left
+the roll comes from it and the centre height of the last fit through two (single-sensor mode,
+for at most ``single_sensor_max_s``; ``sensor_valid`` then shows the one used). With none, or
+after that, the last good roll is held (``held_for_s``) and stays valid for ``hold_max_s``; then
 ``valid = False``, which tells the controller to hold the valve at null. Nothing published is
 NaN.
 
 /diagnostics: one DiagnosticStatus per sensor (class, counts per class) and one for the
-estimate (fresh / held / invalid), every ``diagnostics_every_pairs`` periods and whenever a
-sensor's class or the estimate's state changes (both counted in periods, so lockstep runs stay
-deterministic).
+estimate (fresh / single sensor / held / invalid), every ``diagnostics_every_pairs`` periods
+and whenever a sensor's class or the estimate's state changes (both counted in periods, so
+lockstep runs stay deterministic).
 
 Lockstep start-up: a repeat of the last completed period republishes the cached estimate.
 """
@@ -31,11 +33,11 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
 from boom_sensors.ros_params import ParameterError, declare_schema, run_node
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, topic_name_problem
 from boom_sensors.sensor_health import (
     EstimateSample,
@@ -127,6 +129,11 @@ SCHEMA = Schema(
         Param("hold_max_s", 0.2, "Longest hold of the last good roll; then valid = false and "
               "the controller holds the valve at null (docs/SAFETY.md: about 0.4 deg of target "
               "roll at the 1.9 deg/s of test 1)", unit="s", min=0.0, max=10.0),
+        Param("single_sensor_max_s", 5.0, "With one good sensor left, estimate the roll from "
+              "it and the centre height of the last fit through two (error: the change of the "
+              "centre height over the sensor's lever, 0.44 deg per 0.1 m at 13 m) for at most "
+              "this long after that fit; then hold and go invalid. 0 = off (docs/SAFETY.md)",
+              unit="s", min=0.0, max=3600.0),
         Param("min_height_m", 0.05, "Lowest plausible reading: below it OUT_OF_RANGE (the "
               "laser's near limit)", unit="m", min=0.0, max=100.0),
         Param("max_height_m", 4.0, "Highest plausible reading: above it OUT_OF_RANGE (above "
@@ -161,9 +168,8 @@ SCHEMA = Schema(
     cross_checks=(_check_sensors,),
 )
 
-QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
-)
+QOS = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
 FRAME_ID = "boom"
 
 
@@ -173,6 +179,7 @@ def health_config(values: Mapping[str, Any]) -> HealthConfig:
         "sensor_timeout_s", "hold_max_s", "min_height_m", "max_height_m", "height_noise_std_m",
         "max_roll_rate_rad_s", "max_height_rate_m_s", "stuck_time_s", "stuck_band_m",
         "outlier_residual_m", "stamp_future_tolerance_s", "stamp_max_age_s",
+        "single_sensor_max_s",
     )
     return HealthConfig(**{n: float(values[n]) for n in names})
 
@@ -208,7 +215,7 @@ class RollEstimatorNode(Node):
                                      timeout_s=v["pairing_timeout_s"])
         self._last: RollEstimate | None = None
         self._last_state: tuple[Any, ...] | None = None
-        self._pub = self.create_publisher(RollEstimate, v["output_topic"], QOS)
+        self._pub = self.create_publisher(RollEstimate, v["output_topic"], PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for i, n in enumerate(self.names):
             self.create_subscription(Range, v["sensor_topic_prefix"] + n, self._receiver(i), QOS)

@@ -25,9 +25,14 @@ systems (codes as the SENSOR_* constants of boom_msgs/RollEstimate), checked in 
   or more candidate sensors, a residual of the least-squares line beyond ``outlier_residual_m``;
 - OK.
 
-Estimate: the least-squares roll through the OK sensors (paper eq. 1 for two). With fewer than
-two OK sensors the last good roll is held, ``held_for_s`` counts up, and the estimate stays valid
-for at most ``hold_max_s``; then ``valid = False`` (the controller holds the valve at null).
+Estimate: the least-squares roll through the OK sensors (paper eq. 1 for two). With one OK
+sensor left, the roll comes from it and the centre height of the last fit through two or more
+(single-sensor mode, for at most ``single_sensor_max_s`` since that fit): the distances lie on
+h_i = h_c + y_i tan β, so tan β = (h_j − h_c)/y_j, with an error of Δh_c / y_j rad when the
+centre height has changed by Δh_c since (heave of the vehicle, the target's height under the
+boom centre). With no usable sensor, or after that, the last good roll is held,
+``held_for_s`` counts up, and the estimate stays valid for at most ``hold_max_s``; then
+``valid = False`` (the controller holds the valve at null).
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ __all__ = [
     "NO_READING",
     "OK",
     "OUT_OF_RANGE",
+    "SINGLE_SENSOR_MIN_LEVER",
     "SPIKE",
     "SPIKE_NOISE_SIGMAS",
     "STUCK",
@@ -85,6 +91,8 @@ class HealthConfig:
         outlier_residual_m: Largest residual of the line fit with >= 3 sensors (m).
         stamp_future_tolerance_s: Largest stamp lead over the node clock (s).
         stamp_max_age_s: Largest stamp lag behind the node clock (s).
+        single_sensor_max_s: Longest single-sensor estimate after the last fit through two or
+            more sensors (s); 0 = off (fewer than two sensors: hold, then invalid).
     """
 
     sensor_timeout_s: float = 0.01
@@ -99,6 +107,13 @@ class HealthConfig:
     outlier_residual_m: float = 0.05
     stamp_future_tolerance_s: float = 0.02
     stamp_max_age_s: float = 0.2
+    single_sensor_max_s: float = 5.0
+
+
+SINGLE_SENSOR_MIN_LEVER = 0.5
+"""Single-sensor mode only with a sensor at least this fraction of the largest sensor lever
+|y| out: the error Δh_c / y_j grows as the lever shrinks (a sensor near the centre sees almost
+no roll)."""
 
 
 @dataclass(frozen=True)
@@ -156,13 +171,25 @@ class EstimateSample:
     valid: bool
     held_for_s: float
     n_used: int
+    centre_height_m: float = math.nan
+    """Distance to the target at y = 0 (m): this period's fit, or in single-sensor mode the
+    held one of the last fit; NaN before any fit."""
+    single_for_s: float = 0.0
+    """Single-sensor mode: time since the last fit through two or more sensors (s); 0 when
+    not in it."""
 
     @property
     def state(self) -> str:
-        """'fresh', 'held' (valid, last good roll) or 'invalid' (the controller must hold)."""
+        """The estimate's state: 'fresh', 'single', 'held' or 'invalid'.
+
+        'single': one sensor and the held centre height; 'held': valid, the last good roll;
+        'invalid': the controller must hold.
+        """
         if not self.valid:
             return "invalid"
-        return "held" if self.held_for_s > 0.0 else "fresh"
+        if self.held_for_s > 0.0:
+            return "held"
+        return "single" if self.single_for_s > 0.0 else "fresh"
 
 
 class HealthEstimator:
@@ -181,8 +208,10 @@ class HealthEstimator:
         self.roll_rad = 0.0
         self._rate_ns: int | None = None
         self._good_ns: int | None = None
-        self.periods = self.held = self.invalid = 0
-        self.window_periods = self.window_held = self.window_invalid = 0
+        self._centre_m: float | None = None
+        self._centre_ns: int | None = None
+        self.periods = self.held = self.invalid = self.single = 0
+        self.window_periods = self.window_held = self.window_invalid = self.window_single = 0
 
     def reset_rate(self) -> None:
         """Forget the previous roll for the rate (e.g. after the sensor positions changed)."""
@@ -190,7 +219,7 @@ class HealthEstimator:
 
     def reset_window(self) -> None:
         """Start a new counting window (after a diagnostics report)."""
-        self.window_periods = self.window_held = self.window_invalid = 0
+        self.window_periods = self.window_held = self.window_invalid = self.window_single = 0
         for tr in self.tracks:
             tr.window = [0] * len(CLASS_NAMES)
 
@@ -310,13 +339,24 @@ class HealthEstimator:
         spread = len(used) >= 2 and max(ys) > min(ys)
         self.periods += 1
         self.window_periods += 1
+        single_s = 0.0
+        centre = math.nan
         if spread:
             fit = roll_from_heights(ys, [heights[i] for i in used])
-            rate = 0.0
-            if self._rate_ns is not None and t_ns > self._rate_ns:
-                rate = (fit.roll_rad - self.roll_rad) / ((t_ns - self._rate_ns) * _NS)
+            rate_out = self._rate(fit.roll_rad, t_ns)
             self.roll_rad, self._rate_ns, self._good_ns = fit.roll_rad, t_ns, t_ns
-            held_s, valid, rate_out = 0.0, True, rate
+            self._centre_m, self._centre_ns = fit.centre_height_m, t_ns
+            held_s, valid, centre = 0.0, True, fit.centre_height_m
+        elif len(used) == 1 and self._single_usable(positions_m[used[0]], positions_m, t_ns):
+            j = used[0]
+            assert self._centre_m is not None and self._centre_ns is not None
+            roll = math.atan((heights[j] - self._centre_m) / positions_m[j])
+            rate_out = self._rate(roll, t_ns)
+            self.roll_rad, self._rate_ns, self._good_ns = roll, t_ns, t_ns
+            held_s, valid, centre = 0.0, True, self._centre_m
+            single_s = max((t_ns - self._centre_ns) * _NS, _NS)
+            self.single += 1
+            self.window_single += 1
         else:
             used = []
             if self._good_ns is None:
@@ -334,8 +374,28 @@ class HealthEstimator:
         return EstimateSample(
             self.roll_rad, rate_out, tuple(tr.shown_m for tr in self.tracks),
             tuple(i in used for i in range(len(self.tracks))), tuple(status), valid, held_s,
-            len(used),
+            len(used), centre, single_s,
         )
+
+    def _rate(self, roll_rad: float, t_ns: int) -> float:
+        """Finite difference to the previous good roll (rad/s); 0 for the first."""
+        if self._rate_ns is not None and t_ns > self._rate_ns:
+            return (roll_rad - self.roll_rad) / ((t_ns - self._rate_ns) * _NS)
+        return 0.0
+
+    def _single_usable(self, position_m: float, positions_m: Sequence[float], t_ns: int) -> bool:
+        """Whether single-sensor mode may run with the sensor at `position_m`.
+
+        It must be on, have a centre height from a recent enough fit, and the sensor must be
+        far enough out (SINGLE_SENSOR_MIN_LEVER).
+        """
+        c = self.config
+        if c.single_sensor_max_s <= 0.0 or self._centre_m is None or self._centre_ns is None:
+            return False
+        if (t_ns - self._centre_ns) * _NS > c.single_sensor_max_s:
+            return False
+        lever = max(abs(y) for y in positions_m)
+        return abs(position_m) >= SINGLE_SENSOR_MIN_LEVER * lever > 0.0
 
 
 def _level_of(tr: SensorTrack) -> int:
@@ -352,7 +412,8 @@ def diagnostic_reports(
 
     Sensor level: OK when it is OK and was OK all window; WARN when OK now after faults in the
     window, or SPIKE now (outliers are rejected, the sensor is otherwise working); ERROR for
-    any other current fault. Estimator level: OK fresh, WARN held, ERROR invalid.
+    any other current fault. Estimator level: OK fresh, WARN single-sensor or held, ERROR
+    invalid.
     """
     out: list[tuple[int, str, str, dict[str, object]]] = []
     for name, tr in zip(names, est.tracks, strict=True):
@@ -370,9 +431,14 @@ def diagnostic_reports(
         values["last_good_m"] = "none" if tr.good_m is None else f"{tr.good_m:.6f}"
         out.append((_level_of(tr), name, msg, values))
     state = sample.state
-    level = {"fresh": 0, "held": 1, "invalid": 2}[state]
+    level = {"fresh": 0, "single": 1, "held": 1, "invalid": 2}[state]
     if state == "fresh":
         msg = f"fresh, {sample.n_used} of {len(names)} sensors used"
+    elif state == "single":
+        name = next(n for n, u in zip(names, sample.sensor_used, strict=True) if u)
+        msg = (f"single sensor {name}, centre height {sample.centre_height_m:.4f} m held for "
+               f"{sample.single_for_s:.4f} s (single_sensor_max_s "
+               f"{est.config.single_sensor_max_s:g} s)")
     elif state == "held":
         msg = f"held for {sample.held_for_s:.4f} s (hold_max_s {est.config.hold_max_s:g} s)"
     elif est._good_ns is None:
@@ -382,7 +448,9 @@ def diagnostic_reports(
                f"{est.config.hold_max_s:g} s; the controller must hold")
     values = {"periods": est.periods, "periods_held": est.held, "periods_invalid": est.invalid,
               "window_periods": est.window_periods, "window_held": est.window_held,
-              "window_invalid": est.window_invalid, "held_for_s": f"{sample.held_for_s:.4f}",
+              "window_invalid": est.window_invalid, "periods_single": est.single,
+              "window_single": est.window_single, "held_for_s": f"{sample.held_for_s:.4f}",
+              "single_for_s": f"{sample.single_for_s:.4f}",
               **(extra or {})}
     out.append((level, "", msg, values))
     return out

@@ -1,0 +1,163 @@
+"""command_mux: primary / hot-standby controller in front of the valve driver.
+
+Subscribes the primary controller's ``primary_topic`` (``/boom/valve/command``) and a standby
+controller's ``standby_topic`` (``/boom/valve/command_standby``; the same ``controller``
+executable, renamed and remapped, docs/SAFETY.md "Hot standby"), both boom_msgs/ValveCommand,
+and republishes the chosen commands unchanged on ``output_topic``
+(``/boom/valve/command_selected``, the valve driver's ``command_topic`` in this set-up). The
+choice is `boom_arc_controller.command_mux.CommandMux`: the primary's commands while it is
+alive, the standby's from the first one stamped more than ``failover_s`` after the primary's
+newest, latched. Service ``~/prefer_primary`` (std_srvs/Trigger) hands back to a fresh primary.
+
+/diagnostics: one DiagnosticStatus (``command_mux: command source``) at the first command, on
+every change of source and every ``diagnostics_every_commands`` forwarded commands: OK while the
+primary is in command, ERROR after a failover (the primary controller is lost: the operator
+must know, although the boom is still controlled).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from boom_msgs.msg import ValveCommand
+from boom_sensors.ros_params import (
+    ParameterError,
+    declare_schema,
+    diagnostics_message,
+    run_node,
+)
+from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.schema import Param, Schema, valid_topic_names
+
+from .command_mux import PRIMARY, CommandMux
+
+__all__ = ["QOS", "SCHEMA", "CommandMuxNode", "main"]
+
+QOS = SUBSCRIBE_QOS
+"""Subscriptions (and tests): boom_sensors.ros_qos."""
+
+SCHEMA = Schema(
+    node="command_mux",
+    params=(
+        Param("primary_topic", "/boom/valve/command", "Commands of the primary controller "
+              "(boom_msgs/ValveCommand)", read_only=True),
+        Param("standby_topic", "/boom/valve/command_standby", "Commands of the standby "
+              "controller (the controller executable remapped, docs/SAFETY.md)", read_only=True),
+        Param("output_topic", "/boom/valve/command_selected", "The chosen commands, unchanged "
+              "(set the valve driver's command_topic to it)", read_only=True),
+        Param("failover_s", 0.001, "The primary counts as lost when a standby command is "
+              "stamped more than this after the primary's newest: at least one control period "
+              "(the standby's command of a period may arrive first) and below the valve "
+              "driver's deadline_s (2 ms), else the driver trips first; 1 ms = two periods",
+              unit="s", min=0.0, max=1.0, exclusive_min=True),
+        Param("diagnostics_every_commands", 2000, "Publish a DiagnosticStatus every N forwarded "
+              "commands (and on every change of source)", min=1, max=1_000_000_000),
+    ),
+    cross_checks=(valid_topic_names("primary_topic", "standby_topic", "output_topic"),),
+)
+
+
+def _ns(msg: Any) -> int:
+    s = msg.header.stamp
+    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+
+
+class CommandMuxNode(Node):
+    """Thin rclpy wrapper around CommandMux (see the module docstring).
+
+    Args:
+        **kwargs: Passed to rclpy.node.Node (context, cli_args, parameter_overrides, ...).
+
+    Raises:
+        ParameterError: Invalid initial parameters (the node is destroyed first).
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("command_mux", **kwargs)
+        try:
+            self.values = declare_schema(self, SCHEMA, self._apply)
+        except ParameterError:
+            self.destroy_node()
+            raise
+        v = self.values
+        self.mux = CommandMux(v["failover_s"])
+        self._since_report = 0
+        self._pub = self.create_publisher(ValveCommand, v["output_topic"], PUBLISH_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(ValveCommand, v["primary_topic"], self._on_primary, QOS)
+        self.create_subscription(ValveCommand, v["standby_topic"], self._on_standby, QOS)
+        self.create_service(Trigger, "~/prefer_primary", self._on_prefer_primary)
+        self._reported = False
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        self.mux.failover_ns = round(values["failover_s"] * 1e9)
+        self.values = values
+
+    def _on_primary(self, msg: ValveCommand) -> None:
+        if self.mux.primary(_ns(msg)):
+            self._forwarded(msg, changed=False)
+
+    def _on_standby(self, msg: ValveCommand) -> None:
+        before = self.mux.active
+        if self.mux.standby(_ns(msg)):
+            changed = before != self.mux.active
+            if changed:
+                self.get_logger().error(
+                    f"primary controller lost (newest command "
+                    f"{(self.mux.primary_ns or 0) * 1e-9:.4f} s): the standby is in command "
+                    f"from {_ns(msg) * 1e-9:.4f} s")
+            self._forwarded(msg, changed)
+
+    def _forwarded(self, msg: ValveCommand, changed: bool) -> None:
+        self._pub.publish(msg)
+        self._since_report += 1
+        if changed or not self._reported or \
+                self._since_report >= self.values["diagnostics_every_commands"]:
+            self._report(msg.header.stamp)
+
+    def _on_prefer_primary(self, request: Trigger.Request, response: Trigger.Response
+                           ) -> Trigger.Response:
+        was = self.mux.active
+        why = self.mux.prefer_primary()
+        response.success = why is None
+        response.message = why or ("the primary is in command" if was == PRIMARY else
+                                   "handed back to the primary")
+        if why is None and was != PRIMARY:
+            self.get_logger().warning("the primary controller is in command again")
+            self._report(self.get_clock().now().to_msg())
+        return response
+
+    def _report(self, stamp: Any) -> None:
+        self._since_report = 0
+        self._reported = True
+        m, c = self.mux, self.mux.counters
+        if m.active == PRIMARY:
+            level, message = 0, "primary in command"
+        else:
+            level, message = 2, (f"standby in command since {(c.failover_ns or 0) * 1e-9:.4f} s: "
+                                 f"primary lost (newest primary command "
+                                 f"{(m.primary_ns or 0) * 1e-9:.4f} s)")
+        values = {"active": m.active, "primary_in": c.primary_in, "standby_in": c.standby_in,
+                  "forwarded_primary": c.forwarded_primary,
+                  "forwarded_standby": c.forwarded_standby, "dropped_late": c.dropped_late,
+                  "failovers": c.failovers}
+        self._pub_diag.publish(diagnostics_message(
+            stamp, "command_mux: command source", "boom_valve", level, message, values))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``command_mux``.
+
+    ``ros2 run boom_arc_controller command_mux --ros-args --params-file config/command_mux.yaml``
+    """
+    return run_node(CommandMuxNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""Hot standby: the primary controller node dies mid-run and the standby takes over.
+
+The graph with ``standby=True`` (boom_plant_sim.ros_graph.standby_setup): a second controller
+(``controller_standby``, the same law and parameters) computes every period from the same
+inputs and publishes on /boom/valve/command_standby; the command_mux passes the primary's
+commands to the valve driver and, from the first standby command stamped more than
+``failover_s`` (1 ms, config/command_mux.yaml) after the primary's newest, the standby's.
+Compare tests/drivers/test_controller_killed.py: the same kill without a standby nulls the valve
+and the boom rides the platform, out of the 1.6° envelope of docs/SAFETY.md.
+
+Expected: the two periods between the primary's last command and the failover have no command
+(the lockstep plant counts them lost and holds 0 V itself), the valve gets the standby's
+commands from then on, the standby's law has run in the shadow all along (its commands equal
+the primary's to the last bit while both ran), /diagnostics gets one ERROR from the mux, and
+the roll to target stays inside the envelope.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+
+from boom_msgs.msg import ValveCommand
+from boom_plant_sim.ros_graph import Graph
+from boom_sensors.roll_estimator_node import QOS
+from domains import domain_ids
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "config"
+TC1 = CONFIG / "scenarios" / "paper_tc1.yaml"
+_domains = domain_ids(91, 4)
+
+DT = 0.0005
+KILL_K = 5000  # t = 2.5 s, as tests/drivers/test_controller_killed.py
+END_S = 6.5
+SAFE_ROLL_DEG = 1.6  # docs/SAFETY.md
+
+
+def _ns(m: Any) -> int:
+    return int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+
+
+def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_envelope(
+) -> None:
+    graph = Graph(CONFIG, {
+        "controller": {"controller": "arc"},
+        # a lost period waits 0.5 s of wall time here instead of 1 s (the test's run time)
+        "plant_sim": {"scenario": str(TC1), "duration_s": END_S, "lockstep_timeout_s": 0.5},
+    }, domain_id=next(_domains), standby=True)
+    probe = Node("standby_probe", context=graph.context)
+    primary: dict[int, float] = {}
+    standby: dict[int, float] = {}
+    diags: list[Any] = []
+    def keep(into: dict[int, float]) -> Any:
+        def on_command(m: Any) -> None:
+            into.setdefault(_ns(m), float(m.voltage_v))
+
+        return on_command
+
+    def on_diag(m: Any) -> None:
+        diags.extend((_ns(m), s) for s in m.status)
+
+    probe.create_subscription(ValveCommand, "/boom/valve/command", keep(primary), QOS)
+    probe.create_subscription(ValveCommand, "/boom/valve/command_standby", keep(standby), QOS)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    graph.executor.add_node(probe)
+    try:
+        plant, mux = graph.plant, graph.nodes["command_mux"].mux
+        driver = graph.nodes["valve_driver"]
+        assert driver.values["command_topic"] == "/boom/valve/command_selected"
+        graph.spin_until(lambda: plant.rig.k >= KILL_K)
+        lost_before = plant.lost
+        controller = graph.nodes.pop("controller")
+        graph.executor.remove_node(controller)
+        controller.destroy_node()
+        graph.spin_until(lambda: False)
+        for _ in range(20):  # the last messages in flight
+            graph.executor.spin_once(timeout_sec=0.01)
+        assert plant.finished and not plant.failed
+
+        # the standby was a bit-exact shadow while both ran
+        both = sorted(set(primary) & set(standby))
+        assert len(both) > 0.9 * KILL_K
+        diff = [(k * 1e-9, primary[k], standby[k]) for k in both if primary[k] != standby[k]]
+        assert not diff, (len(diff), diff[:5], diff[-3:])
+        # failover: the first standby command more than 1 ms after the primary's last
+        k_last = max(primary) // 500_000
+        assert mux.active == "standby" and mux.counters.failovers == 1
+        assert mux.counters.failover_ns == (k_last + 3) * 500_000
+        assert plant.lost - lost_before >= 2  # periods k_last+1, k_last+2 had no command
+        assert driver.logic.stats.trips == 0  # the 2 ms deadline never passed
+        # the valve: the standby's commands from the failover on (applied one period later)
+        u = np.asarray(plant.valve_trace)
+        assert len(u) == round(END_S / DT)
+        k_fail = k_last + 3
+        later = [(k, v) for k, v in sorted(standby.items()) if k // 500_000 > k_fail]
+        assert all(u[k // 500_000 + 1] == v for k, v in later[:-1])
+        assert np.count_nonzero(u[k_fail + 1:] == 0.0) == 0
+        reports = [(t, s) for t, s in diags if s.name == "command_mux: command source"]
+        first_error = next(i for i, (_, s) in enumerate(reports) if s.level == b"\x02")
+        assert all(s.level == b"\x00" for _, s in reports[:first_error])
+        assert reports[first_error][0] == mux.counters.failover_ns  # at once, then every 1 s
+        assert all(s.level == b"\x02" and s.message.startswith("standby in command since")
+                   for _, s in reports[first_error:])
+        # the boom: inside the envelope all along (measured: see docs/SAFETY.md "Hot standby")
+        roll_deg = np.degrees(np.abs(plant.roll_trace()))
+        assert roll_deg[round(1.0 / DT):].max() < 0.1
+        print(f"\nkilled at k={k_last}, failover at k={k_fail}, lost {plant.lost}; largest roll "
+              f"to target after the kill {roll_deg[k_last:].max():.4f} deg, before "
+              f"{roll_deg[round(1.0 / DT):k_last].max():.4f} deg")
+        assert roll_deg[k_last:].max() < SAFE_ROLL_DEG
+    finally:
+        graph.executor.remove_node(probe)
+        probe.destroy_node()
+        graph.close()
