@@ -14,6 +14,9 @@ command_mux:
     # first) and below the valve driver's deadline_s (2 ms), else the driver trips first; 1 ms = two
     # periods.
     failover_s: 0.001  # [s], in (0, 1]
+    # A command stamped further ahead of the node clock is dropped and counted (one bad stamp would
+    # otherwise hold every later command back as late); as the controller's max_future_s.
+    max_future_s: 0.005  # [s], in [0, 1]
     # Publish a DiagnosticStatus every N forwarded commands (and on every change of source).
     diagnostics_every_commands: 2000  # in [1, 1000000000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).

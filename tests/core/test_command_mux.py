@@ -38,9 +38,33 @@ def test_failover_after_the_gap_then_latched(failover_s: float, first_standby_k:
     assert mux.standby(10 * P) and mux.active == STANDBY
 
 
-def test_no_primary_ever_fails_over_after_the_gap_from_the_first_standby_command() -> None:
+def test_no_failover_before_the_primary_was_ever_seen() -> None:
+    mux = CommandMux(0.001)  # a start-up order is not a loss; the driver's watchdog nulls
+    assert not any(mux.standby(k * P) for k in range(100))
+    assert mux.active == PRIMARY and mux.primary(100 * P)
+
+
+def test_a_standby_hold_never_fails_over() -> None:
+    """Stale inputs: both controllers hold, stamped with their clocks; the standby's hold may
+    come first and far beyond failover_s of the primary's last driving command."""
     mux = CommandMux(0.001)
-    assert [mux.standby(k * P) for k in range(5)] == [False, False, False, True, True]
+    assert mux.primary(0)
+    assert not mux.standby(10_000_000, enabled=False)  # 5 ms of stale inputs: a hold
+    assert mux.active == PRIMARY and mux.primary(10_000_000)  # the primary's own hold passes
+    assert mux.standby(20 * 10_000_000, enabled=True)  # a driving standby, the primary gone
+    assert mux.active == STANDBY
+
+
+def test_restart_after_a_backward_jump_forgets_the_stamps_and_keeps_the_source() -> None:
+    mux = CommandMux(0.001)
+    mux.primary(1000 * P)
+    mux.restart()
+    assert mux.primary(0)  # not dropped as late
+    for k in range(1, 5):
+        mux.standby(k * P)
+    assert mux.active == STANDBY
+    mux.restart()
+    assert mux.active == STANDBY and mux.standby(0)
 
 
 def test_prefer_primary_only_when_it_is_fresh() -> None:

@@ -454,3 +454,30 @@ def test_health_any_input_gives_finite_output(
 def test_health_needs_two_sensors() -> None:
     with pytest.raises(ValueError, match="at least 2 sensors"):
         HealthEstimator(1)
+
+
+def test_single_sensor_source_changes_restart_the_rate() -> None:
+    """Fit → single → fit while the boom heaves 40 mm up (level): the single-sensor roll drifts
+    to -40 mm / 13 m, and the fit that comes back steps to 0 in one period. The rate restarts
+    at each change of source (0) instead of showing that step as 6 rad/s."""
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(h) for h in _line(0.0, 0.5, POS2)], POS2)
+    single = []
+    for k in range(1, 41):  # 1 mm per period: no SPIKE
+        hs = _line(0.0, 0.5 + 0.001 * k, POS2)
+        single.append(est.step(k * MS // 2, [rd(math.nan), rd(hs[1])], POS2))
+    assert all(x.state == "single" for x in single)
+    assert single[0].roll_rate_rad_s == 0.0  # fit → single
+    assert single[-1].roll_rad == pytest.approx(math.atan(0.04 / -13.0), rel=1e-9)
+    back = est.step(41 * MS // 2, [rd(h) for h in hs], POS2)
+    assert back.state == "fresh" and back.roll_rad == pytest.approx(0.0, abs=1e-12)
+    assert back.roll_rate_rad_s == 0.0  # not (0 - atan(0.04 / -13)) / 0.5 ms = 6.2 rad/s
+    other = est.step(42 * MS // 2, [rd(hs[0]), rd(math.nan)], POS2)  # the other sensor alone
+    assert other.state == "single" and other.roll_rate_rad_s == 0.0
+
+
+def test_new_sensor_positions_forget_the_centre_height() -> None:
+    est = HealthEstimator(2, HealthConfig(stuck_time_s=0.0))
+    est.step(0, [rd(0.6), rd(0.5)], POS2)
+    est.clear_centre()
+    assert est.step(MS // 2, [rd(math.nan), rd(0.5)], POS2).state == "held"

@@ -330,7 +330,7 @@ def test_no_reading_without_single_sensor_mode_holds_then_parks_the_valve() -> N
 
 def test_field_dropout_single_sensor_then_hold_then_null_stays_in_the_envelope() -> None:
     """ISO 8608 class C road at 4 m/s (roll 1.4° r.m.s., heave 22 mm r.m.s.), left sensor
-    silent 3–9 s: single-sensor mode to 8.0 s (single_sensor_max_s 5 s after the last fit at
+    silent 3–9 s: single-sensor mode to 8.01 s (single_sensor_max_s 5 s after the last fit at
     3.01 s), held to 8.21 s (hold_max_s), invalid and 0 V until the sensor is back."""
     run = run_fault("iso8608c_dropout_6s")
     assert run.roll_deg.size == 20000 and run.lost == 0 and len(run.est) == 20000

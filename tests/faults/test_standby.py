@@ -21,8 +21,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from boom_msgs.msg import ValveCommand
 from boom_plant_sim.ros_graph import Graph
@@ -45,11 +47,15 @@ def _ns(m: Any) -> int:
 
 
 def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_envelope(
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    # discovery limited to this process (all nodes are in it); lockstep_timeout_s 10 s: a stall
+    # of this shared machine must not lose a period (0 V) for reasons that are not the fault;
+    # only the two periods the kill costs wait 0.5 s each (set around the kill below)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
     graph = Graph(CONFIG, {
         "controller": {"controller": "arc"},
-        # a lost period waits 0.5 s of wall time here instead of 1 s (the test's run time)
-        "plant_sim": {"scenario": str(TC1), "duration_s": END_S, "lockstep_timeout_s": 0.5},
+        "plant_sim": {"scenario": str(TC1), "duration_s": END_S, "lockstep_timeout_s": 10.0},
     }, domain_id=next(_domains), standby=True)
     probe = Node("standby_probe", context=graph.context)
     primary: dict[int, float] = {}
@@ -74,21 +80,26 @@ def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_e
         assert driver.values["command_topic"] == "/boom/valve/command_selected"
         graph.spin_until(lambda: plant.rig.k >= KILL_K)
         lost_before = plant.lost
+        plant.set_parameters([Parameter("lockstep_timeout_s", value=0.5)])
         controller = graph.nodes.pop("controller")
         graph.executor.remove_node(controller)
         controller.destroy_node()
+        graph.spin_until(lambda: mux.active == "standby")
+        plant.set_parameters([Parameter("lockstep_timeout_s", value=10.0)])
         graph.spin_until(lambda: False)
         for _ in range(20):  # the last messages in flight
             graph.executor.spin_once(timeout_sec=0.01)
         assert plant.finished and not plant.failed
 
-        # the standby was a bit-exact shadow while both ran
+        # the standby was a bit-exact shadow while both ran: every period the probe received
+        # from both (it joins after the plant's first samples)
+        assert mux.primary_ns is not None
+        k_last = mux.primary_ns // 500_000  # the primary's last command
         both = sorted(set(primary) & set(standby))
-        assert len(both) > 0.9 * KILL_K
+        assert len(both) >= k_last + 1 - 50
         diff = [(k * 1e-9, primary[k], standby[k]) for k in both if primary[k] != standby[k]]
         assert not diff, (len(diff), diff[:5], diff[-3:])
         # failover: the first standby command more than 1 ms after the primary's last
-        k_last = max(primary) // 500_000
         assert mux.active == "standby" and mux.counters.failovers == 1
         assert mux.counters.failover_ns == (k_last + 3) * 500_000
         assert plant.lost - lost_before >= 2  # periods k_last+1, k_last+2 had no command
@@ -97,8 +108,10 @@ def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_e
         u = np.asarray(plant.valve_trace)
         assert len(u) == round(END_S / DT)
         k_fail = k_last + 3
-        later = [(k, v) for k, v in sorted(standby.items()) if k // 500_000 > k_fail]
-        assert all(u[k // 500_000 + 1] == v for k, v in later[:-1])
+        later = [(k // 500_000, v) for k, v in sorted(standby.items())
+                 if k_fail <= k // 500_000 < len(u) - 1]
+        assert len(later) == len(u) - 1 - k_fail
+        assert all(u[k + 1] == v for k, v in later)
         assert np.count_nonzero(u[k_fail + 1:] == 0.0) == 0
         reports = [(t, s) for t, s in diags if s.name == "command_mux: command source"]
         first_error = next(i for i, (_, s) in enumerate(reports) if s.level == b"\x02")

@@ -144,3 +144,33 @@ def test_failover_s_set_at_run_time(ctx: Context) -> None:
         assert ok.successful and node.mux.failover_ns == 1_500_000
     finally:
         node.destroy_node()
+
+
+def test_future_stamps_dropped_and_a_backward_clock_jump_forgets_the_stamps(ctx: Context) -> None:
+    from rosgraph_msgs.msg import Clock
+
+    r = Rig(ctx)
+    clock = r.io.create_publisher(Clock, "/clock", 10)
+    try:
+        def clock_at(sec: int) -> bool:
+            clock.publish(Clock(clock=Time(sec=sec)))
+            return bool(r.node.get_clock().now().nanoseconds == sec * 1_000_000_000)
+
+        assert r.spin_until(lambda: clock_at(10))
+        future = ValveCommand(voltage_v=9.0, enabled=True)
+        future.header.stamp = Time(sec=11)  # 1 s ahead: dropped, not the newest stamp
+        r.send(r.primary, 0, 0.0)  # stamp 0: old but the first
+        r.primary.publish(future)
+        assert r.spin_until(lambda: r.node.dropped_future == 1)
+        ok = ValveCommand(voltage_v=1.0, enabled=True)
+        ok.header.stamp = Time(sec=10)
+        r.primary.publish(ok)
+        assert r.spin_until(lambda: len(r.out) == 2) and r.out[-1].voltage_v == 1.0
+        assert r.spin_until(lambda: clock_at(1))  # a looping replay
+        back = ValveCommand(voltage_v=2.0, enabled=True)
+        back.header.stamp = Time(sec=1)
+        r.primary.publish(back)
+        assert r.spin_until(lambda: len(r.out) == 3) and r.out[-1].voltage_v == 2.0
+        assert r.node.time_jumps == 1 and r.node.mux.active == "primary"
+    finally:
+        r.close()

@@ -5,14 +5,19 @@ commands on its own topic; `CommandMux` passes the primary's commands on and, on
 has gone silent, the standby's. The decision is made from the commands' stamps only (the
 control period's t_k), so it is the same in lockstep and in real time and needs no timer:
 
-- the primary counts as lost when a standby command arrives stamped more than ``failover_s``
-  after the primary's newest command (before any primary command: after the first standby
-  command). ``failover_s`` must be at least one control period: in real time the standby's
-  command of period k may arrive before the primary's, which must not count as a loss;
+- the primary counts as lost when a *driving* standby command (``enabled = true``: its law ran
+  on fresh inputs) arrives stamped more than ``failover_s`` after the primary's newest command.
+  A hold (``enabled = false``) never fails over: when the inputs go stale both controllers
+  hold, stamped with their own clocks, and the standby's hold may come first. Before the
+  primary's first command nothing fails over (a start-up order is not a loss; a primary that
+  never starts leaves the valve to the driver's watchdog, at null). ``failover_s`` must be at
+  least one control period: in real time the standby's command of period k may arrive before
+  the primary's, which must not count as a loss;
 - the failover latches: a primary that comes back (a restarted node starts its law from
   nominal θ̂ and no history) is not taken back until `prefer_primary` is called (the node's
   ``~/prefer_primary`` service), and only while it is fresh;
-- a command older than the newest forwarded one is dropped (no reordering reaches the valve).
+- a command older than the newest forwarded one is dropped (no reordering reaches the valve);
+  `restart` forgets the stamps (a backward clock jump: a looping replay), keeping the source.
 
 The standby's commands are bumpless by construction while it is a shadow: it sees the same
 setpoint, state and applied messages as the primary, and the driver's ``/boom/valve/applied``
@@ -57,7 +62,6 @@ class CommandMux:
         self.active = PRIMARY
         self.primary_ns: int | None = None
         self.standby_ns: int | None = None
-        self._first_standby_ns: int | None = None
         self._forwarded_ns: int | None = None
         self.counters = MuxCounters()
 
@@ -67,6 +71,10 @@ class CommandMux:
             return False
         self._forwarded_ns = stamp_ns
         return True
+
+    def restart(self) -> None:
+        """Forget every stamp (after a backward clock jump); the active source stays."""
+        self.primary_ns = self.standby_ns = self._forwarded_ns = None
 
     def primary(self, stamp_ns: int) -> bool:
         """A primary command stamped `stamp_ns` arrived: True if it goes to the valve."""
@@ -79,20 +87,19 @@ class CommandMux:
         c.forwarded_primary += 1
         return True
 
-    def standby(self, stamp_ns: int) -> bool:
+    def standby(self, stamp_ns: int, enabled: bool = True) -> bool:
         """A standby command stamped `stamp_ns` arrived: True if it goes to the valve.
 
-        Fails over (and latches) when the primary is lost by the rule of the module docstring.
+        Fails over (and latches) when the primary is lost by the rule of the module docstring;
+        `enabled`: the command's flag (a hold is false).
         """
         c = self.counters
         c.standby_in += 1
         if self.standby_ns is None or stamp_ns > self.standby_ns:
             self.standby_ns = stamp_ns
-        if self._first_standby_ns is None:
-            self._first_standby_ns = stamp_ns
         if self.active == PRIMARY:
-            ref = self.primary_ns if self.primary_ns is not None else self._first_standby_ns
-            if stamp_ns - ref <= self.failover_ns:
+            if (not enabled or self.primary_ns is None
+                    or stamp_ns - self.primary_ns <= self.failover_ns):
                 return False
             self.active = STANDBY
             c.failovers += 1

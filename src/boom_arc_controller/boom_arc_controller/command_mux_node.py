@@ -6,8 +6,10 @@ executable, renamed and remapped, docs/SAFETY.md "Hot standby"), both boom_msgs/
 and republishes the chosen commands unchanged on ``output_topic``
 (``/boom/valve/command_selected``, the valve driver's ``command_topic`` in this set-up). The
 choice is `boom_arc_controller.command_mux.CommandMux`: the primary's commands while it is
-alive, the standby's from the first one stamped more than ``failover_s`` after the primary's
-newest, latched. Service ``~/prefer_primary`` (std_srvs/Trigger) hands back to a fresh primary.
+alive, the standby's from the first driving one (``enabled``) stamped more than ``failover_s``
+after the primary's newest, latched. Commands stamped more than ``max_future_s`` ahead of the
+node clock are dropped and counted; a backward clock jump (a looping replay) forgets the
+stamps. Service ``~/prefer_primary`` (std_srvs/Trigger) hands back to a fresh primary.
 
 /diagnostics: one DiagnosticStatus (``command_mux: command source``) at the first command, on
 every change of source and every ``diagnostics_every_commands`` forwarded commands: OK while the
@@ -36,6 +38,7 @@ from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, valid_topic_names
 
 from .command_mux import PRIMARY, CommandMux
+from .ros_time import JumpWatchedClock
 
 __all__ = ["QOS", "SCHEMA", "CommandMuxNode", "main"]
 
@@ -56,6 +59,9 @@ SCHEMA = Schema(
               "(the standby's command of a period may arrive first) and below the valve "
               "driver's deadline_s (2 ms), else the driver trips first; 1 ms = two periods",
               unit="s", min=0.0, max=1.0, exclusive_min=True),
+        Param("max_future_s", 0.005, "A command stamped further ahead of the node clock is "
+              "dropped and counted (one bad stamp would otherwise hold every later command "
+              "back as late); as the controller's max_future_s", unit="s", min=0.0, max=1.0),
         Param("diagnostics_every_commands", 2000, "Publish a DiagnosticStatus every N forwarded "
               "commands (and on every change of source)", min=1, max=1_000_000_000),
     ),
@@ -94,18 +100,40 @@ class CommandMuxNode(Node):
         self.create_subscription(ValveCommand, v["standby_topic"], self._on_standby, QOS)
         self.create_service(Trigger, "~/prefer_primary", self._on_prefer_primary)
         self._reported = False
+        self.dropped_future = 0
+        self.time_jumps = 0
+        self._time = JumpWatchedClock(self, self._reset_after_jump)
+
+    def _reset_after_jump(self, now_ns: int) -> None:
+        self.time_jumps += 1
+        self.mux.restart()
+        self.get_logger().warning(f"clock jumped back to {now_ns * 1e-9:.6f} s: command stamps "
+                                  f"forgotten, {self.mux.active} stays in command")
+
+    def _admit(self, msg: ValveCommand) -> int | None:
+        """The command's stamp (ns), or None when it is too far in the future (dropped)."""
+        now = self._time.now_ns()
+        key = _ns(msg)
+        if now > 0 and key - now > round(self.values["max_future_s"] * 1e9):
+            self.dropped_future += 1
+            return None
+        return key
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.mux.failover_ns = round(values["failover_s"] * 1e9)
         self.values = values
 
     def _on_primary(self, msg: ValveCommand) -> None:
-        if self.mux.primary(_ns(msg)):
+        key = self._admit(msg)
+        if key is not None and self.mux.primary(key):
             self._forwarded(msg, changed=False)
 
     def _on_standby(self, msg: ValveCommand) -> None:
+        key = self._admit(msg)
+        if key is None:
+            return
         before = self.mux.active
-        if self.mux.standby(_ns(msg)):
+        if self.mux.standby(key, bool(msg.enabled)):
             changed = before != self.mux.active
             if changed:
                 self.get_logger().error(
@@ -146,6 +174,7 @@ class CommandMuxNode(Node):
         values = {"active": m.active, "primary_in": c.primary_in, "standby_in": c.standby_in,
                   "forwarded_primary": c.forwarded_primary,
                   "forwarded_standby": c.forwarded_standby, "dropped_late": c.dropped_late,
+                  "dropped_future": self.dropped_future, "time_jumps": self.time_jumps,
                   "failovers": c.failovers}
         self._pub_diag.publish(diagnostics_message(
             stamp, "command_mux: command source", "boom_valve", level, message, values))

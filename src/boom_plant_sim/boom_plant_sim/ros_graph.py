@@ -75,16 +75,20 @@ def standby_setup(
 
     from boom_arc_controller.command_mux_node import SCHEMA as MUX
 
+    given = overrides or {}
     mux = MUX.defaults()
     mux_file = config_dir / "command_mux.yaml"
     if mux_file.is_file():
         mux.update(yaml.safe_load(mux_file.read_text())["command_mux"]["ros__parameters"])
+    mux.update(given.get("command_mux", {}))
+    if mux["primary_topic"] != "/boom/valve/command":
+        raise ValueError(f"command_mux.primary_topic = {mux['primary_topic']!r}: with "
+                         f"--standby it must be the controller's '/boom/valve/command'")
     ctrl = yaml.safe_load((config_dir / "controller.yaml").read_text())
     remaps = {"controller_standby": [
         "-r", "__node:=controller_standby",
-        "-r", f"{mux['primary_topic']}:={mux['standby_topic']}",
+        "-r", f"/boom/valve/command:={mux['standby_topic']}",
         "-r", "/boom/controller/status:=/boom/controller_standby/status"]}
-    given = overrides or {}
     params = _merge({"valve_driver": {"command_topic": mux["output_topic"]}}, given)
     params["controller_standby"] = {**ctrl["controller"]["ros__parameters"],
                                     **given.get("controller", {}),
@@ -285,7 +289,8 @@ def run_in_processes(
             extra = _merge(extra, {"recorder": record})
         if standby:
             remaps, extra = standby_setup(config_dir, extra)
-            nodes += STANDBY_NODES
+            at = nodes.index(NODES[-1])  # before the plant, as Graph
+            nodes[at:at] = STANDBY_NODES
         try:
             for name, module, _ in nodes:
                 cmd = [sys.executable, "-m", module, "--ros-args", *remaps.get(name, [])]

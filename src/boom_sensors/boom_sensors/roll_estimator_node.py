@@ -231,6 +231,7 @@ class RollEstimatorNode(Node):
     def _apply(self, values: dict[str, Any]) -> None:
         if values["sensor_positions_m"] != self.values["sensor_positions_m"]:
             self.estimator.reset_rate()  # no rate spike from a changed spacing
+            self.estimator.clear_centre()  # fitted with the old positions
         self.estimator.config = health_config(values)
         self.pairer.timeout_s = values["pairing_timeout_s"]
         self.values = values

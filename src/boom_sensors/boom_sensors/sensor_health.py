@@ -210,6 +210,7 @@ class HealthEstimator:
         self._good_ns: int | None = None
         self._centre_m: float | None = None
         self._centre_ns: int | None = None
+        self._source: int | None = None
         self.periods = self.held = self.invalid = self.single = 0
         self.window_periods = self.window_held = self.window_invalid = self.window_single = 0
 
@@ -342,6 +343,7 @@ class HealthEstimator:
         single_s = 0.0
         centre = math.nan
         if spread:
+            self._switch_source(-1)
             fit = roll_from_heights(ys, [heights[i] for i in used])
             rate_out = self._rate(fit.roll_rad, t_ns)
             self.roll_rad, self._rate_ns, self._good_ns = fit.roll_rad, t_ns, t_ns
@@ -349,12 +351,13 @@ class HealthEstimator:
             held_s, valid, centre = 0.0, True, fit.centre_height_m
         elif len(used) == 1 and self._single_usable(positions_m[used[0]], positions_m, t_ns):
             j = used[0]
-            assert self._centre_m is not None and self._centre_ns is not None
-            roll = math.atan((heights[j] - self._centre_m) / positions_m[j])
+            self._switch_source(j)
+            centre_m, centre_ns = self._centre_m or 0.0, self._centre_ns or 0  # set: usable
+            roll = math.atan((heights[j] - centre_m) / positions_m[j])
             rate_out = self._rate(roll, t_ns)
             self.roll_rad, self._rate_ns, self._good_ns = roll, t_ns, t_ns
-            held_s, valid, centre = 0.0, True, self._centre_m
-            single_s = max((t_ns - self._centre_ns) * _NS, _NS)
+            held_s, valid, centre = 0.0, True, centre_m
+            single_s = max((t_ns - centre_ns) * _NS, _NS)
             self.single += 1
             self.window_single += 1
         else:
@@ -376,6 +379,24 @@ class HealthEstimator:
             tuple(i in used for i in range(len(self.tracks))), tuple(status), valid, held_s,
             len(used), centre, single_s,
         )
+
+    def _switch_source(self, source: int) -> None:
+        """The estimate comes from `source` (-1: a fit, j: sensor j alone) this period.
+
+        A change of source (fit ↔ single sensor, or another single sensor) restarts the rate:
+        the two estimates differ by the centre height's error over the lever (Δh_c / y_j), and
+        that step within one period would be a rate of several rad/s.
+        """
+        if source != self._source:
+            self._source = source
+            self._rate_ns = None
+
+    def clear_centre(self) -> None:
+        """Forget the held centre height; single-sensor mode waits for the next fit.
+
+        For a change of the sensor positions: the centre height was fitted with the old ones.
+        """
+        self._centre_m = self._centre_ns = None
 
     def _rate(self, roll_rad: float, t_ns: int) -> float:
         """Finite difference to the previous good roll (rad/s); 0 for the first."""
