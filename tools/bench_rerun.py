@@ -211,14 +211,7 @@ def publish_cost(n: int = 20_000) -> tuple[float, float, float]:
         msg = PlantTruth()
 
         def per_publish() -> float:
-            best = float("inf")
-            for _ in range(3):
-                c0 = time.thread_time()
-                for i in range(n):
-                    msg.step = i
-                    pub.publish(msg)
-                best = min(best, 1e6 * (time.thread_time() - c0) / n)
-            return best
+            return _cpu_per_publish_us(pub, msg, n)
 
         out = [per_publish()]
         for k in (1, 2):
@@ -234,6 +227,23 @@ def publish_cost(n: int = 20_000) -> tuple[float, float, float]:
         return out[0], out[1], out[2]
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _cpu_per_publish_us(pub: Any, msg: Any, n: int, yield_every: int = 0) -> float:
+    """Best of 3: this thread's CPU time per ``pub.publish(msg)`` over n publications (us).
+
+    ``yield_every`` > 0: a ``time.sleep(0)`` every that many, so a receiver can run.
+    """
+    best = float("inf")
+    for _ in range(3):
+        c0 = time.thread_time()
+        for i in range(n):
+            msg.step = i
+            pub.publish(msg)
+            if yield_every and i % yield_every == 0:
+                time.sleep(0)
+        best = min(best, 1e6 * (time.thread_time() - c0) / n)
+    return best
 
 
 def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
@@ -259,17 +269,8 @@ def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
             depth=10))
         msg = PlantTruth()
 
-        def per_publish() -> float:
-            best = float("inf")
-            for _ in range(3):
-                c0 = time.thread_time()
-                for i in range(n):
-                    msg.step = i
-                    pub.publish(msg)
-                    if i % 10 == 0:
-                        time.sleep(0)  # let the receiving side run now and then
-                best = min(best, 1e6 * (time.thread_time() - c0) / n)
-            return best
+        def per_publish() -> float:  # yields now and then: the receiving side runs
+            return _cpu_per_publish_us(pub, msg, n, yield_every=10)
 
         alone = per_publish()
         with tempfile.TemporaryDirectory() as tmp:

@@ -53,7 +53,7 @@ from .guard import (
     check_setpoint,
     guard_report,
 )
-from .ros_time import JumpWatchedClock
+from .ros_time import JumpWatchedClock, restart_if_due
 from .setpoint import SetpointSample
 from .supervisor import ControllerSupervisor, SupervisorConfig
 
@@ -267,20 +267,6 @@ class ControllerNode(Node):
         elif self._fresh[1 - slot].stale(now):
             self._publish_hold(msg.header.stamp, key, f"{('setpoint', 'state')[1 - slot]} stale")
 
-    def _rearm_staleness_timer(self) -> None:
-        """A period computed from good inputs: keep the staleness timer from firing.
-
-        Restarted (a full timer period from now) only when it would fall due before the
-        next period's output: a restart is an executor event with rclpy's EventsExecutor
-        (rcl's on-reset callback), as costly as the timer firing. After the inputs stop the
-        timer fires within one timer period and, at every firing, holds once they are stale:
-        within timeout_s + timer period of the last good message, as with a free-running
-        timer.
-        """
-        until = self._timer.time_until_next_call()
-        if until is not None and until <= self._period_ns:
-            self._timer.reset()
-
     def _on_timer(self) -> None:
         now = self._now_ns()
         if now <= self._last_out_ns:
@@ -305,7 +291,7 @@ class ControllerNode(Node):
             self._publish_hold(sp.header.stamp, key, str(problem),
                                state if good_state else None)
             return
-        self._rearm_staleness_timer()
+        restart_if_due(self._timer, self._period_ns)  # a good period
         sample = SetpointSample(sp.position_m, sp.velocity_m_s, sp.acceleration_m_s2,
                                 sp.jerk_m_s3, 0.0)
         if self.valve_not_applied:

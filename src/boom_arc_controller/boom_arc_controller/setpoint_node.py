@@ -52,7 +52,7 @@ from .guard import (
 )
 from .nominal import SuspensionModel
 from .numeric import SCALAR_OPS
-from .ros_time import JumpWatchedClock
+from .ros_time import JumpWatchedClock, restart_if_due
 from .setpoint import ReengageBlend, SetpointConfig, SetpointGenerator, SetpointSample
 
 __all__ = ["SCHEMA", "SetpointNode", "main"]
@@ -230,20 +230,6 @@ class SetpointNode(Node):
             self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
                                filter_ran=ran)
 
-    def _rearm_staleness_timer(self) -> None:
-        """A period computed from good inputs: keep the staleness timer from firing.
-
-        Restarted (a full timer period from now) only when it would fall due before the
-        next period's output: a restart is an executor event with rclpy's EventsExecutor
-        (rcl's on-reset callback), as costly as the timer firing. After the inputs stop the
-        timer fires within one timer period and, at every firing, holds once they are stale:
-        within timeout_s + timer period of the last good message, as with a free-running
-        timer.
-        """
-        until = self._timer.time_until_next_call()
-        if until is not None and until <= self._period_ns:
-            self._timer.reset()
-
     def _on_timer(self) -> None:
         now = self._now_ns()
         if now <= self._last_out_ns:
@@ -305,7 +291,7 @@ class SetpointNode(Node):
         out.valid = True
         self.pub.publish(out)
         self._last_out_ns = key
-        self._rearm_staleness_timer()
+        restart_if_due(self._timer, self._period_ns)  # a good period
         if self.hold.run():
             self.get_logger().info("inputs good again: setpoint re-engages from the cylinder")
             self._diagnostics(out.header.stamp)
