@@ -63,10 +63,15 @@ def _machine_busy() -> tuple[float, float]:
     return float(sum(f) - f[3] - f[4]), float(sum(f))
 
 
-def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path
-                        ) -> subprocess.Popen[str]:
-    """``python -m boom_tools.rerun_view_node`` headless, .rrd at `rrd`, in domain `domain_id`."""
+def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,
+                        nice: int = 0) -> subprocess.Popen[str]:
+    """``python -m boom_tools.rerun_view_node`` headless, .rrd at `rrd`, in domain `domain_id`.
+
+    ``nice`` > 0: the process runs at that niceness (``nice -n`` on the command line), below the
+    control graph when both want a core.
+    """
     return subprocess.Popen(
+        (["nice", "-n", str(nice)] if nice > 0 else []) +
         [sys.executable, "-m", "boom_tools.rerun_view_node", "--ros-args", "--params-file",
          str(CONFIG / "rerun_view.yaml"), "-p", f"rrd_path:={rrd}", "-p", f"sources:={sources}",
          "-p", f"rate_hz:={rate_hz}", "-p", "viewer:=none"],
@@ -92,7 +97,7 @@ def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str) 
 
 
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
-                tmp: Path) -> dict[str, Any]:
+                tmp: Path, nice: int = 0) -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
@@ -102,7 +107,7 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     """
     dom = next(_dom)
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
-    view = _start_view_process(dom, sources, rate_hz, rrd) if with_view else None
+    view = _start_view_process(dom, sources, rate_hz, rrd, nice) if with_view else None
     graph = Graph(CONFIG, {"controller": {"controller": "arc"},
                            "plant_sim": {"scenario": TC1, "mode": "realtime",
                                          "duration_s": duration_s}}, dom)
@@ -305,10 +310,11 @@ def main_process(args: argparse.Namespace) -> None:
         for rep in range(args.repeats):
             for with_view in (False, True):
                 m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
-                                Path(tmp))
+                                Path(tmp), args.view_nice)
                 rows.append((rep + 1, with_view, m))
                 label = (f"with rerun_view as its own process ({args.sources}, "
-                         f"{args.rate_hz:g} Hz)" if with_view else "without rerun_view")
+                         f"{args.rate_hz:g} Hz, nice {args.view_nice})" if with_view
+                         else "without rerun_view")
                 extra = ""
                 if with_view:
                     v = m["view_counters"]
@@ -354,6 +360,9 @@ def main() -> None:
     ap.add_argument("--view", default="inprocess", choices=("inprocess", "process"),
                     help="inprocess: the view on the graph's executor; process: the view as "
                          "its own process (python -m boom_tools.rerun_view_node), realtime only")
+    ap.add_argument("--view-nice", type=int, default=0,
+                    help="--view process: run the view at this niceness (nice -n; 0 = as the "
+                         "graph)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     args = ap.parse_args()
     if args.view == "process":
