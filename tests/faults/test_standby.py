@@ -29,6 +29,7 @@ from rclpy.parameter import Parameter
 from boom_msgs.msg import ValveCommand
 from boom_plant_sim.ros_graph import Graph
 from boom_sensors.roll_estimator_node import QOS
+from boom_sensors.stamp_pairing import stamp_ns
 from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,10 +41,6 @@ DT = 0.0005
 KILL_K = 5000  # t = 2.5 s, as tests/drivers/test_controller_killed.py
 END_S = 6.5
 SAFE_ROLL_DEG = 1.6  # docs/SAFETY.md
-
-
-def _ns(m: Any) -> int:
-    return int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
 
 
 def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_envelope(
@@ -63,12 +60,12 @@ def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_e
     diags: list[Any] = []
     def keep(into: dict[int, float]) -> Any:
         def on_command(m: Any) -> None:
-            into.setdefault(_ns(m), float(m.voltage_v))
+            into.setdefault(stamp_ns(m), float(m.voltage_v))
 
         return on_command
 
     def on_diag(m: Any) -> None:
-        diags.extend((_ns(m), s) for s in m.status)
+        diags.extend((stamp_ns(m), s) for s in m.status)
 
     probe.create_subscription(ValveCommand, "/boom/valve/command", keep(primary), QOS)
     probe.create_subscription(ValveCommand, "/boom/valve/command_standby", keep(standby), QOS)

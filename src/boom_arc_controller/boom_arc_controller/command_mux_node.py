@@ -36,6 +36,7 @@ from boom_sensors.ros_params import (
 )
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, valid_topic_names
+from boom_sensors.stamp_pairing import stamp_ns
 
 from .command_mux import PRIMARY, CommandMux
 from .ros_time import JumpWatchedClock
@@ -67,11 +68,6 @@ SCHEMA = Schema(
     ),
     cross_checks=(valid_topic_names("primary_topic", "standby_topic", "output_topic"),),
 )
-
-
-def _ns(msg: Any) -> int:
-    s = msg.header.stamp
-    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
 
 
 class CommandMuxNode(Node):
@@ -113,7 +109,7 @@ class CommandMuxNode(Node):
     def _admit(self, msg: ValveCommand) -> int | None:
         """The command's stamp (ns), or None when it is too far in the future (dropped)."""
         now = self._time.now_ns()
-        key = _ns(msg)
+        key = stamp_ns(msg)
         if now > 0 and key - now > round(self.values["max_future_s"] * 1e9):
             self.dropped_future += 1
             return None
@@ -139,7 +135,7 @@ class CommandMuxNode(Node):
                 self.get_logger().error(
                     f"primary controller lost (newest command "
                     f"{(self.mux.primary_ns or 0) * 1e-9:.4f} s): the standby is in command "
-                    f"from {_ns(msg) * 1e-9:.4f} s")
+                    f"from {stamp_ns(msg) * 1e-9:.4f} s")
             self._forwarded(msg, changed)
 
     def _forwarded(self, msg: ValveCommand, changed: bool) -> None:
