@@ -29,6 +29,10 @@ cylinder_sensor:
     poll_period_s: 0.0005  # [s], in (0, 1], read-only
     # Publish a DiagnosticStatus every N polls.
     diagnostics_every_polls: 2000  # in [1, 1000000000]
+    # rate of the decimated copy of the cylinder state on <topic>/view, for the live view (first
+    # message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
+    # docs/LIVE_VIEW.md).
+    view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # the sensor's readings are stamped with the computer's clock (a driver of real hardware;
     # plant_sim stands in for it in simulation).
     use_sim_time: false

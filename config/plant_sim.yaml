@@ -22,6 +22,10 @@ plant_sim:
     truth_every: 1  # in [1, 100000]
     # publish /platform/motion every N periods.
     platform_every: 20  # in [1, 100000]
+    # rate of the decimated copy of /sim/truth and /boom/cylinder/state on <topic>/view, for the
+    # live view (first message in each 1/rate interval of stamp time; sent only while subscribed; 0
+    # = none; docs/LIVE_VIEW.md).
+    view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # write the run's metrics.json here when the run ends ('' = don't).
     metrics_out: ""  # read-only
     # lateral position of the left height sensor (+y left).

@@ -50,5 +50,9 @@ valve_driver:
     monitor_only: false
     # Publish a DiagnosticStatus on /diagnostics every N commands (and at once on a mode change).
     diagnostics_every_commands: 2000  # in [1, 1000000000]
+    # rate of the decimated copy of the applied command on <topic>/view, for the live view (first
+    # message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
+    # docs/LIVE_VIEW.md).
+    view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

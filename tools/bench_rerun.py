@@ -25,6 +25,14 @@ timing without/with, the view process's CPU (/proc), its counters (from the line
 it closes) and the .rrd size, the load average and how busy both cores were (/proc/stat), and
 first the publication cost with the view's reader in another process. ``--repeats 0`` gives
 that publication cost only.
+
+    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats 3]
+
+``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
+``<topic>/view`` copies and the 100 Hz status and platform topics), ``full-rate`` (``decimated:
+false``: the 2 kHz topics themselves, the design before the copies) or ``both`` (each repeat
+runs without the view, with it on the copies and with it on the 2 kHz topics, alternating; a
+last table row gives the medians).
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ import itertools
 import os
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -49,7 +58,7 @@ from boom_plant_sim.ros_graph import Graph
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.count(160)  # ROS domains 160-179 (others are used by tests on this machine)
+_dom = itertools.count(60)  # ROS domains 60-79: below the tests' 120-217 (tests/domains.py)
 
 
 def _proc_cpu_s(pid: int) -> float:
@@ -64,25 +73,28 @@ def _machine_busy() -> tuple[float, float]:
 
 
 def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,
-                        nice: int = 0) -> subprocess.Popen[str]:
+                        nice: int = 0, decimated: bool = True) -> subprocess.Popen[str]:
     """``python -m boom_tools.rerun_view_node`` headless, .rrd at `rrd`, in domain `domain_id`.
 
     ``nice`` > 0: the process runs at that niceness (``nice -n`` on the command line), below the
-    control graph when both want a core.
+    control graph when both want a core. ``decimated``: the view's parameter of that name
+    (read the nodes' 50 Hz /view copies; false: the 2 kHz topics).
     """
     return subprocess.Popen(
         (["nice", "-n", str(nice)] if nice > 0 else []) +
         [sys.executable, "-m", "boom_tools.rerun_view_node", "--ros-args", "--params-file",
          str(CONFIG / "rerun_view.yaml"), "-p", f"rrd_path:={rrd}", "-p", f"sources:={sources}",
-         "-p", f"rate_hz:={rate_hz}", "-p", "viewer:=none"],
+         "-p", f"rate_hz:={rate_hz}", "-p", "viewer:=none",
+         "-p", f"decimated:={'true' if decimated else 'false'}"],
         env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), stderr=subprocess.PIPE, text=True)
 
 
-def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str) -> float:
+def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str,
+                       decimated: bool) -> float:
     """Wait (bounded, 60 s) until the view process subscribes each graph publisher it reads."""
-    from boom_tools.live_view import SOURCES
+    from boom_tools.live_view import view_topics
 
-    topics = set(SOURCES[sources])
+    topics = set(view_topics(sources, decimated))
     internal = Counter(s.topic_name for n in graph.nodes.values() for s in n.subscriptions)
     pubs = [p for n in graph.nodes.values() for p in n.publishers if p.topic_name in topics]
     t0 = time.monotonic()
@@ -97,7 +109,7 @@ def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str) 
 
 
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
-                tmp: Path, nice: int = 0) -> dict[str, Any]:
+                tmp: Path, nice: int = 0, decimated: bool = True) -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
@@ -107,14 +119,15 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     """
     dom = next(_dom)
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
-    view = _start_view_process(dom, sources, rate_hz, rrd, nice) if with_view else None
+    view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated) if with_view
+            else None)
     graph = Graph(CONFIG, {"controller": {"controller": "arc"},
                            "plant_sim": {"scenario": TC1, "mode": "realtime",
                                          "duration_s": duration_s}}, dom)
     m: dict[str, Any] = {}
     try:
         if view is not None:
-            m["view_match_s"] = _wait_view_matched(graph, view, sources)
+            m["view_match_s"] = _wait_view_matched(graph, view, sources, decimated)
             vcpu0 = _proc_cpu_s(view.pid)
         plant = graph.plant
         busy0 = _machine_busy()
@@ -154,7 +167,7 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
 
 
 def run(duration_s: float, with_view: bool, sources: str, rate_hz: float,
-        tmp: Path, mode: str = "realtime") -> dict[str, Any]:
+        tmp: Path, mode: str = "realtime", decimated: bool = True) -> dict[str, Any]:
     graph = Graph(CONFIG, {"controller": {"controller": "arc"},
                            "plant_sim": {"scenario": TC1, "mode": mode,
                                          "duration_s": duration_s}}, next(_dom))
@@ -169,7 +182,8 @@ def run(duration_s: float, with_view: bool, sources: str, rate_hz: float,
                 cli_args=["--ros-args", "--params-file", str(CONFIG / "rerun_view.yaml")],
                 parameter_overrides=[Parameter("rrd_path", value=str(rrd)),
                                      Parameter("sources", value=sources),
-                                     Parameter("rate_hz", value=rate_hz)])
+                                     Parameter("rate_hz", value=rate_hz),
+                                     Parameter("decimated", value=decimated)])
             graph.executor.add_node(view)
         plant = graph.plant
         start = time.perf_counter()
@@ -279,7 +293,8 @@ def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
 
         alone = per_publish()
         with tempfile.TemporaryDirectory() as tmp:
-            view = _start_view_process(dom, "truth", 50.0, Path(tmp) / "cost.rrd")
+            view = _start_view_process(dom, "truth", 50.0, Path(tmp) / "cost.rrd",
+                                       decimated=False)
             t0 = time.monotonic()
             while pub.get_subscription_count() < 1:  # bounded wait for the view's reader
                 if time.monotonic() - t0 > 60.0 or view.poll() is not None:
@@ -297,24 +312,48 @@ def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
         rclpy.try_shutdown(context=ctx)
 
 
+READS = {"copies": True, "full-rate": False}
+"""--reads: the view's ``decimated`` parameter for each choice (``both`` runs the two)."""
+
+
+def _what_it_reads(sources: str, decimated: bool) -> str:
+    from boom_tools.live_view import VIEWED, view_topics
+
+    topics = view_topics(sources, decimated)
+    fast = sorted(w for w, t in topics.items() if t in VIEWED)
+    rate = "the nodes' 50 Hz copies" if decimated else "2 kHz"
+    slow = sorted(w for w, t in topics.items() if t not in VIEWED)
+    return f"{', '.join(fast)} ({rate}) and {', '.join(slow)} (100 Hz)"
+
+
+def _cases(reads: str) -> list[tuple[str, bool | None]]:
+    """(label, decimated or None for no view) of one repeat, in the order they run."""
+    views = [(r, READS[r]) for r in READS if reads in (r, "both")]
+    return [("without", None), *((f"view reads {r}", d) for r, d in views)]
+
+
 def main_process(args: argparse.Namespace) -> None:
     """--view process: the graph here, the view as its own process; alternating, repeats."""
     if args.mode != "realtime":
         raise SystemExit("bench_rerun: --view process measures the real-time graph only")
     alone, remote = publish_cost_remote()
     print(f"publication CPU (best of 3 x 20000): {alone:.2f} us alone, {remote:.2f} us with "
-          f"the view process's keep-last-1 reader in another process (+{remote - alone:.2f}); "
-          f"with sources all the view reads five 2 kHz topics", flush=True)
-    rows: list[tuple[int, bool, dict[str, Any]]] = []
+          f"the view process's keep-last-1 reader in another process (+{remote - alone:.2f})",
+          flush=True)
+    cases = _cases(args.reads)
+    for label, decimated in cases[1:]:
+        print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
+    rows: dict[tuple[int, str], dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeats):
-            for with_view in (False, True):
+            for label, decimated in cases:
+                with_view = decimated is not None
                 m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
-                                Path(tmp), args.view_nice)
-                rows.append((rep + 1, with_view, m))
-                label = (f"with rerun_view as its own process ({args.sources}, "
-                         f"{args.rate_hz:g} Hz, nice {args.view_nice})" if with_view
-                         else "without rerun_view")
+                                Path(tmp), args.view_nice, bool(decimated))
+                rows[(rep + 1, label)] = m
+                what = (f"with rerun_view as its own process ({args.sources}, "
+                        f"{args.rate_hz:g} Hz, nice {args.view_nice}, {label})" if with_view
+                        else "without rerun_view")
                 extra = ""
                 if with_view:
                     v = m["view_counters"]
@@ -325,7 +364,7 @@ def main_process(args: argparse.Namespace) -> None:
                              f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), "
                              f"exit {m['view_rc']}, subscribed after "
                              f"{m['view_match_s']:.1f} s")
-                print(f"[{rep + 1}] realtime 2 kHz, graph in this process, {label}: tick "
+                print(f"[{rep + 1}] realtime 2 kHz, graph in this process, {what}: tick "
                       f"lateness p50 {m['tick_lateness_p50_us']:.0f} us, p99 "
                       f"{m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} "
                       f"us; missed deadlines {m['missed_deadlines']} "
@@ -335,18 +374,21 @@ def main_process(args: argparse.Namespace) -> None:
                       f"{m['load_avg']}{extra}", flush=True)
                 if with_view and args.verbose:
                     print(f"    view log: {m['view_log']}", flush=True)
-    print("| run | lateness p50 / p99 / max (us) without -> with | missed without -> with | "
-          "executor CPU per period without -> with |")
-    print("|---|---|---|---|")
+    labels = [c[0] for c in cases]
+    print("| run | " + " | ".join(f"{c}: missed, executor CPU per period, M_e" for c in labels)
+          + " |")
+    print("|---" * (len(labels) + 1) + "|")
+
+    def cell(ms: list[dict[str, Any]]) -> str:
+        med = statistics.median
+        return (f"{med(100 * m['missed_fraction'] for m in ms):.1f} %, "
+                f"{med(m['executor_cpu_us_per_period'] for m in ms):.0f} us, "
+                f"{med(m['Me_deg'] for m in ms):.4f} deg")
+
     for rep in range(1, args.repeats + 1):
-        a = next(m for r, w, m in rows if r == rep and not w)
-        b = next(m for r, w, m in rows if r == rep and w)
-        print(f"| {rep} | {a['tick_lateness_p50_us']:.0f} / {a['tick_lateness_p99_us']:.0f} / "
-              f"{a['tick_lateness_max_us']:.0f} -> {b['tick_lateness_p50_us']:.0f} / "
-              f"{b['tick_lateness_p99_us']:.0f} / {b['tick_lateness_max_us']:.0f} | "
-              f"{100 * a['missed_fraction']:.1f} % -> {100 * b['missed_fraction']:.1f} % | "
-              f"{a['executor_cpu_us_per_period']:.0f} -> "
-              f"{b['executor_cpu_us_per_period']:.0f} us |")
+        print(f"| {rep} | " + " | ".join(cell([rows[(rep, c)]]) for c in labels) + " |")
+    print("| median | " + " | ".join(
+        cell([rows[(r, c)] for r in range(1, args.repeats + 1)]) for c in labels) + " |")
 
 
 def main() -> None:
@@ -364,9 +406,16 @@ def main() -> None:
                     help="--view process: run the view at this niceness (nice -n; 0 = as the "
                          "graph)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
+    ap.add_argument("--reads", default="copies", choices=(*READS, "both"),
+                    help="copies: the view reads the nodes' 50 Hz /view copies (its default); "
+                         "full-rate: the 2 kHz topics (decimated:=false, the design before "
+                         "the copies); both: each repeat runs without, with copies and with "
+                         "full-rate, alternating (--view process only)")
     args = ap.parse_args()
     if args.view == "process":
         return main_process(args)
+    if args.reads == "both":
+        raise SystemExit("bench_rerun: --reads both needs --view process")
     if args.mode == "realtime" and not 20.0 <= args.duration_s <= 60.0:
         print("bench_rerun: note: the brief's range is 20-60 s", file=sys.stderr)
     # import the view (and rerun, ~3 s) before any graph exists, so that no run pays for it
@@ -376,13 +425,14 @@ def main() -> None:
     c0, c1, c2 = publish_cost()
     print(f"publication CPU (best of 3 x 20000): {c0:.2f} us alone, {c1:.2f} us with one "
           f"keep-last-1 raw reader (+{c1 - c0:.2f}), {c2:.2f} us with two (+{c2 - c0:.2f}); "
-          f"the view adds one reader to each topic of its sources", flush=True)
+          f"the view reads {_what_it_reads(args.sources, READS[args.reads])}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeats):
             for with_view in (False, True):
                 m = run(args.duration_s, with_view, args.sources, args.rate_hz, Path(tmp),
-                        args.mode)
-                label = (f"with rerun_view ({args.sources}, {args.rate_hz:g} Hz)" if with_view
+                        args.mode, READS[args.reads])
+                label = (f"with rerun_view ({args.sources}, {args.rate_hz:g} Hz, reads "
+                         f"{args.reads})" if with_view
                          else "without rerun_view")
                 extra = ""
                 if with_view:

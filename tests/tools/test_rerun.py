@@ -19,14 +19,15 @@ from boom_msgs.msg import CylinderSetpoint, PlantTruth, PlatformMotion
 from boom_plant_sim.plant_sim_node import time_msg
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import simulate
+from boom_sensors.decimation import GridDecimator, period_ns_of
 from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import (
     SCENE_PATHS,
     SCHEMA,
     SERIES_PATHS,
     BackgroundLogger,
-    Decimator,
     LiveSample,
+    view_topics,
 )
 from boom_tools.report_cli import main as report_main
 from boom_tools.rerun_adapter import read_rrd
@@ -102,13 +103,23 @@ def test_scene_nozzles_cover_the_boom() -> None:
 
 
 def test_decimator_passes_one_stamp_per_period_and_restarts() -> None:
-    dec = Decimator(20_000_000)
+    dec = GridDecimator(period_ns_of(50.0))
     stamps = [k * 500_000 for k in range(2000)]  # 1 s at 2 kHz
-    assert sum(dec.due(s) for s in stamps) == 50
+    passed = [s for s in stamps if dec.due(s)]
+    assert passed == [k * 20_000_000 for k in range(50)]  # the absolute 20 ms grid
     assert dec.due(0)  # the stamps went back (a bag replayed again): start over
     assert not dec.due(500_000)
+    # another start: the same grid points, so two nodes decimate onto the same stamps
+    late = GridDecimator(20_000_000)
+    assert [s for s in stamps[7:] if late.due(s)] == [3_500_000, *passed[1:]]
+    off = GridDecimator(period_ns_of(0.0))  # rate 0: nothing passes
+    assert not any(off.due(s) for s in stamps)
+    off.period_ns = 20_000_000
+    assert off.due(stamps[-1])
+    with pytest.raises(ValueError, match=r"rate_hz = -1\.0: must be a finite number >= 0"):
+        period_ns_of(-1.0)
     # polled at twice the rate with jitter: still one per period, on the grid
-    grid = Decimator(20_000_000)
+    grid = GridDecimator(20_000_000)
     jitter = [0, 900_000, -700_000, 300_000, -900_000]
     polls = [k * 10_000_000 + jitter[k % 5] for k in range(100)]
     assert sum(grid.due(s) for s in polls) == 50
@@ -154,19 +165,29 @@ def _latest_ns(view: RerunViewNode, topic: str) -> int:
     return -1 if raw is None else stamp_ns(raw)
 
 
-def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path) -> None:
-    """Polled by hand (start_polling=False): which samples are logged depends on stamps only."""
+@pytest.mark.parametrize("decimated", [True, False])
+def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path,
+                                            decimated: bool) -> None:
+    """Polled by hand (start_polling=False): which samples are logged depends on stamps only.
+
+    decimated (the default): the view reads the /view copies of the control-rate topics, and
+    the 100 Hz platform motion as it is; false: the topics themselves (a replayed bag)."""
+    wire = {t: w for w, t in view_topics("all", decimated).items()}
+    assert (wire["/sim/truth"], wire["/platform/motion"]) == (
+        ("/sim/truth/view", "/platform/motion") if decimated else
+        ("/sim/truth", "/platform/motion"))
     rrd = tmp_path / "live.rrd"
     view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
         "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
         parameter_overrides=[Parameter("rrd_path", value=str(rrd)),
-                             Parameter("rate_hz", value=100.0)])
+                             Parameter("rate_hz", value=100.0),
+                             Parameter("decimated", value=decimated)])
     pub = rclpy.create_node("fake_graph", context=ctx)
     ex = EventsExecutor(context=ctx)
     try:
-        p_truth = pub.create_publisher(PlantTruth, "/sim/truth", 10)
-        p_sp = pub.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", 10)
-        p_pm = pub.create_publisher(PlatformMotion, "/platform/motion", 10)
+        p_truth = pub.create_publisher(PlantTruth, wire["/sim/truth"], 10)
+        p_sp = pub.create_publisher(CylinderSetpoint, wire["/boom/cylinder/setpoint"], 10)
+        p_pm = pub.create_publisher(PlatformMotion, wire["/platform/motion"], 10)
         ex.add_node(pub)  # the view is in no executor: it polls
         pubs = (p_truth, p_sp, p_pm)
         for _ in range(500):
@@ -252,6 +273,7 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
     traces, counters = [], {}
+    reader_counts: list[dict[str, int]] = []
     for with_view in (False, True):
         graph = Graph(ROOT / "config", {"controller": {"controller": "arc"},
                                         "plant_sim": {"scenario": str(TC1), "duration_s": 0.5}},
@@ -266,13 +288,30 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
             graph.spin_until(lambda: False, max_spins=2_000_000)
             assert graph.plant.lost == 0
             traces.append(graph.plant.roll_trace())
+            # the view reads the /view copies: no reader on a control-rate topic of its own
+            plant, n = graph.plant, graph.nodes
+            readers = {"/sim/truth": plant.pub_truth.get_subscription_count(),
+                       "/boom/cylinder/state": plant.pub_state.get_subscription_count(),
+                       "/boom/roll": n["roll_estimator"]._pub.get_subscription_count(),
+                       "/boom/cylinder/setpoint": n["setpoint"].pub.get_subscription_count(),
+                       "/boom/valve/applied": n["valve_driver"]._pub.get_subscription_count()}
+            reader_counts.append(readers)
+            copies = [plant.pub_truth.view_sent, plant.pub_state.view_sent,
+                      n["roll_estimator"]._pub.view_sent, n["setpoint"].pub.view_sent,
+                      n["valve_driver"]._pub.view_sent]
             if view is not None:
+                # 0.5 s at 50 Hz: one copy per 20 ms of stamp time once the view was matched
+                assert all(20 <= c <= 25 for c in copies), copies
                 counters = view.close()
+            else:
+                assert copies == [0] * 5  # nobody subscribes: no copy is sent
         finally:
             if view is not None:
                 view.destroy_node()
             graph.close()
     assert traces[0] == traces[1] and len(traces[0]) == 1000
+    assert reader_counts[0] == reader_counts[1]  # the view added no reader to these
+    assert reader_counts[0]["/sim/truth"] == 0  # so the plant built no full-rate truth
     assert counters["offered"] >= 1 and counters["errors"] == 0
     assert counters["logged"] == counters["offered"] - counters["dropped"]
     data = read_rrd(tmp_path / "g.rrd")

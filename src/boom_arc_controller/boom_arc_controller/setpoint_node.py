@@ -32,8 +32,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
@@ -95,6 +97,7 @@ SCHEMA = Schema(
               unit="s", min=1e-3, max=10.0),
         Param("diagnostics_every_periods", 2000, "publish /diagnostics every N periods (and at "
               "every hold or re-engage)", min=1, max=1_000_000_000),
+        view_rate_param("the setpoint"),
     ),
 )
 
@@ -125,7 +128,8 @@ class SetpointNode(Node):
         self.blend = ReengageBlend(v["reengage_time_s"], v["control_period_s"])
         self._last_out_ns = -1
         self._periods = 0
-        self.pub = self.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint", PUBLISH_QOS)
+        self.pub = ViewedPublisher(self, CylinderSetpoint, "/boom/cylinder/setpoint", PUBLISH_QOS,
+                                   self.values["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         self.create_subscription(RollEstimate, "/boom/roll",
@@ -162,6 +166,7 @@ class SetpointNode(Node):
         self.generator = new
         if values["reengage_time_s"] != self.values["reengage_time_s"] and not self.blend.active:
             self.blend = ReengageBlend(values["reengage_time_s"], values["control_period_s"])
+        self.pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
     # --- time

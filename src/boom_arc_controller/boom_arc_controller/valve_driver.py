@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
 
 from .valve_backends import BACKEND_NAMES
@@ -111,6 +112,7 @@ SCHEMA = Schema(
             min=1,
             max=1_000_000_000,
         ),
+        view_rate_param("the applied command"),
     ),
     cross_checks=(
         valid_topic_names("command_topic", "applied_topic", "manual_topic",

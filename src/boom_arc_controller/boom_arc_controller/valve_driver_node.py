@@ -49,6 +49,7 @@ from boom_sensors.ros_params import (
     run_node,
 )
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import ViewedPublisher
 
 from .ros_time import now_ns_of
 from .valve_backends import ValveBackend, open_backend
@@ -135,7 +136,8 @@ class ValveDriverNode(LifecycleNode):
         self._now_ns = now_ns_of(self.get_clock())
         self._out = ValveCommand()
         self._out.header.frame_id = "boom_valve"
-        self._pub = self.create_publisher(ValveCommand, v["applied_topic"], PUBLISH_QOS)
+        self._pub = ViewedPublisher(self, ValveCommand, v["applied_topic"], PUBLISH_QOS,
+                                    v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(ValveCommand, v["command_topic"], self._on_command, QOS)
         self.create_subscription(ValveCommand, v["manual_topic"], self._on_manual, QOS)
@@ -165,6 +167,7 @@ class ValveDriverNode(LifecycleNode):
     def _apply(self, values: dict[str, Any]) -> None:
         old_deadline_ns = self.logic.deadline_ns
         self.logic.configure(values)
+        self._pub.set_view_rate(values["view_rate_hz"])
         self.values = values
         if self.logic.deadline_ns != old_deadline_ns:
             self._deadline_timer.timer_period_ns = self.logic.deadline_ns

@@ -40,8 +40,10 @@ from sensor_msgs.msg import Range
 
 from boom_arc_controller.numeric import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema
 
 from .metrics import indices, window_mask
@@ -76,6 +78,7 @@ SCHEMA = Schema(
         Param("truth_every", 1, "publish /sim/truth every N periods", min=1, max=100000),
         Param("platform_every", 20, "publish /platform/motion every N periods", min=1,
               max=100000),
+        view_rate_param("/sim/truth and /boom/cylinder/state"),
         Param("metrics_out", "", "write the run's metrics.json here when the run ends "
               "('' = don't)", read_only=True),
         Param("left_position_m", 13.0, "lateral position of the left height sensor (+y left)",
@@ -135,8 +138,10 @@ class PlantSimNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", PUBLISH_QOS)
         self.pub_left = self.create_publisher(Range, "/boom/height/left", PUBLISH_QOS)
         self.pub_right = self.create_publisher(Range, "/boom/height/right", PUBLISH_QOS)
-        self.pub_state = self.create_publisher(CylinderState, "/boom/cylinder/state", PUBLISH_QOS)
-        self.pub_truth = self.create_publisher(PlantTruth, "/sim/truth", PUBLISH_QOS)
+        self.pub_state = ViewedPublisher(self, CylinderState, "/boom/cylinder/state",
+                                         PUBLISH_QOS, v["view_rate_hz"])
+        self.pub_truth = ViewedPublisher(self, PlantTruth, "/sim/truth", PUBLISH_QOS,
+                                         v["view_rate_hz"])
         self.pub_platform = self.create_publisher(PlatformMotion, "/platform/motion", PUBLISH_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
@@ -183,6 +188,8 @@ class PlantSimNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.values = values
+        self.pub_state.set_view_rate(values["view_rate_hz"])
+        self.pub_truth.set_view_rate(values["view_rate_hz"])
 
     # --- sampling and publishing
     def _publish_sample(self) -> None:
@@ -259,9 +266,13 @@ class PlantSimNode(Node):
         self._u_max = max(self._u_max, abs(u_now))
         force = self.rig.params.area_m2 * m.load_pressure_pa
         self._f_max = max(self._f_max, abs(force))
-        # /sim/truth only when someone listens (recorder, rerun_view, tests): unmatched, the
-        # message would reach nobody, and building and publishing it costs ~2 % of a period
-        if m.k % self.values["truth_every"] == 0 and self.pub_truth.get_subscription_count():
+        # /sim/truth only when someone listens (recorder, tests; the live view reads the
+        # decimated /sim/truth/view): unmatched, the message would reach nobody, and building
+        # and publishing it costs ~2 % of a period
+        full = (m.k % self.values["truth_every"] == 0
+                and self.pub_truth.get_subscription_count() > 0)
+        view = self.pub_truth.view_due(self._stamp_ns)
+        if full or view:
             tr = self._msgs[4]
             tr.header.stamp = self._stamp  # m is the current sample: its stamp
             tr.step = m.k
@@ -273,7 +284,10 @@ class PlantSimNode(Node):
             tr.velocity_m_s = m.velocity_m_s
             tr.load_force_n = force
             tr.valve_voltage_v = u_now
-            self.pub_truth.publish(tr)
+            if full:
+                self.pub_truth.full.publish(tr)
+            if view:
+                self.pub_truth.publish_view(tr)
 
     # --- lockstep
     def _on_applied(self, msg: ValveCommand) -> None:

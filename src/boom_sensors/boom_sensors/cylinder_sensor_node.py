@@ -16,9 +16,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from boom_msgs.msg import CylinderState
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.height_sensor_node import PolledSensorNode
 from boom_sensors.ros_params import run_node
 from boom_sensors.ros_qos import PUBLISH_QOS
+from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema, valid_topic_names
 from boom_sensors.sensor_backends import (
     CYLINDER_BACKENDS,
@@ -55,6 +57,7 @@ SCHEMA = Schema(
               "period)", unit="s", min=0.0, max=1.0, exclusive_min=True, read_only=True),
         Param("diagnostics_every_polls", 2000, "Publish a DiagnosticStatus every N polls",
               min=1, max=1_000_000_000),
+        view_rate_param("the cylinder state"),
     ),
     cross_checks=(valid_topic_names("topic"),),
 )
@@ -79,7 +82,8 @@ class CylinderSensorNode(PolledSensorNode):
         self._msg = CylinderState()
         self._msg.header.frame_id = self.values["frame_id"]
         self._msg.velocity_m_s = math.nan
-        self._pub = self.create_publisher(CylinderState, self.values["topic"], PUBLISH_QOS)
+        self._pub = ViewedPublisher(self, CylinderState, self.values["topic"], PUBLISH_QOS,
+                                    self.values["view_rate_hz"])
 
     def _open(self) -> Any:
         v = self.values
@@ -89,6 +93,7 @@ class CylinderSensorNode(PolledSensorNode):
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.values = values
+        self._pub.set_view_rate(values["view_rate_hz"])
         if self.backend is not None and hasattr(self.backend, "reading"):
             self.backend.reading = _sim_reading(values)
 

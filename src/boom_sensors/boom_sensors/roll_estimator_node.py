@@ -36,8 +36,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema, topic_name_problem
 from boom_sensors.sensor_health import (
     EstimateSample,
@@ -119,6 +121,7 @@ SCHEMA = Schema(
               "another frame is INVALID", read_only=True),
         Param("output_topic", "/boom/roll", "Roll estimate output (boom_msgs/RollEstimate)",
               read_only=True),
+        view_rate_param("the roll estimate"),
         Param("diagnostics_every_pairs", 2000,
               "Publish the DiagnosticStatus reports every N periods (and on every change)",
               min=1, max=1_000_000_000),
@@ -215,7 +218,8 @@ class RollEstimatorNode(Node):
                                      timeout_s=v["pairing_timeout_s"])
         self._last: RollEstimate | None = None
         self._last_state: tuple[Any, ...] | None = None
-        self._pub = self.create_publisher(RollEstimate, v["output_topic"], PUBLISH_QOS)
+        self._pub = ViewedPublisher(self, RollEstimate, v["output_topic"], PUBLISH_QOS,
+                                    v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for i, n in enumerate(self.names):
             self.create_subscription(Range, v["sensor_topic_prefix"] + n, self._receiver(i), QOS)
@@ -234,6 +238,7 @@ class RollEstimatorNode(Node):
             self.estimator.clear_centre()  # fitted with the old positions
         self.estimator.config = health_config(values)
         self.pairer.timeout_s = values["pairing_timeout_s"]
+        self._pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
     def _republish(self) -> None:

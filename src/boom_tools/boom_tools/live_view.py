@@ -1,7 +1,8 @@
 """The live view without ROS and without rerun: parameters, entity paths, decimation, thread.
 
 The parts of the rerun_view node that need neither: its parameter schema, the entity paths,
-the stamp decimation and the background logging thread.
+the topics it reads and the background logging thread (the stamp decimation is
+boom_sensors.decimation).
 
 The rerun_view node (rerun_view_node.py) only stores the latest serialized message of each
 topic in its callbacks; when a sample is due (at most ``rate_hz`` per second of stamp time) it
@@ -23,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from boom_sensors.decimation import VIEW_SUFFIX
 from boom_sensors.schema import Param, Schema
 
 from .traces import PLATFORM_DOFS, Channel
@@ -32,10 +34,11 @@ __all__ = [
     "SCHEMA",
     "SERIES_PATHS",
     "SOURCES",
+    "VIEWED",
     "BackgroundLogger",
-    "Decimator",
     "LiveSample",
     "samples_to_channels",
+    "view_topics",
 ]
 
 SOURCES: dict[str, tuple[str, ...]] = {
@@ -46,9 +49,24 @@ SOURCES: dict[str, tuple[str, ...]] = {
     "measured": ("/boom/roll", "/boom/cylinder/state", "/boom/cylinder/setpoint",
                  "/boom/valve/applied", "/boom/controller/status", "/platform/motion"),
 }
-"""Topic sets of the ``sources`` parameter: ``truth`` is the cheapest on the simulated graph
-(one 2 kHz subscription less per topic left out), ``measured`` works on a sprayer (no
-/sim/truth)."""
+"""Topic sets of the ``sources`` parameter: ``truth`` needs the fewest topics on the simulated
+graph, ``measured`` works on a sprayer (no /sim/truth)."""
+
+VIEWED = frozenset(("/sim/truth", "/boom/roll", "/boom/cylinder/state",
+                    "/boom/cylinder/setpoint", "/boom/valve/applied"))
+"""The control-rate topics whose publishers also send a decimated copy on ``<topic>/view``
+(boom_sensors.ros_view, parameter ``view_rate_hz`` of each node); /boom/controller/status and
+/platform/motion are 100 Hz already and are read as they are."""
+
+
+def view_topics(sources: str, decimated: bool) -> dict[str, str]:
+    """Topic to subscribe -> the graph topic it stands for, for a ``sources`` set.
+
+    With ``decimated`` the control-rate topics are read from their ``/view`` copies, so the
+    view reads no 2 kHz topic; without (a replayed bag: its topics only) they are read as
+    they are.
+    """
+    return {(t + VIEW_SUFFIX if decimated and t in VIEWED else t): t for t in SOURCES[sources]}
 
 SERIES_PATHS: dict[str, str] = {
     "roll_to_target_rad": "series/roll/to_target_rad",
@@ -75,10 +93,11 @@ TIMELINE = "sim_time"
 SCHEMA = Schema(
     node="rerun_view",
     params=(
-        Param("rate_hz", 50.0, "samples logged per second of stamp time, at most (decimation "
-              "of the 2 kHz topics, on a 1/rate_hz grid of the stamps; the poll runs at twice "
-              "this rate in wall time; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the "
-              "cost)", unit="Hz", min=0.01, max=1000.0),
+        Param("rate_hz", 50.0, "samples logged per second of stamp time, at most (the first "
+              "sample in each 1/rate_hz interval of stamp time; the poll runs at twice this "
+              "rate in wall time; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the cost; "
+              "above the nodes' view_rate_hz it logs at theirs)", unit="Hz", min=0.01,
+              max=1000.0),
         Param("queue_size", 256, "bound of the queue to the logging thread; a sample offered "
               "to a full queue is dropped and counted", min=1, max=1_000_000),
         Param("batch_size", 25, "samples the logging thread collects before one send to rerun "
@@ -88,6 +107,10 @@ SCHEMA = Schema(
         Param("sources", "all", "topics to show: all, truth (simulator: /sim/truth, setpoint, "
               "status, platform) or measured (a sprayer: no /sim/truth)",
               choices=tuple(SOURCES), read_only=True),
+        Param("decimated", True, "read the decimated <topic>/view copies that the nodes "
+              "publish (view_rate_hz, 50 Hz) instead of the 2 kHz topics, so that the view "
+              "puts no reader on a control-rate topic; false for a replayed bag (the replay "
+              "publishes the recorded topics only)", read_only=True),
         Param("rrd_path", "rerun_view.rrd", "write the recording to this .rrd file ('' = no "
               "file; relative paths from the working directory); the layout goes next to it "
               "as .rbl", read_only=True),
@@ -131,36 +154,6 @@ def samples_to_channels(samples: Sequence[LiveSample]) -> dict[str, Channel]:
         out["theta_hat"] = Channel(np.array([r[0] for r in rows], dtype=float),
                                    np.array([r[1] for r in rows], dtype=float))
     return out
-
-
-class Decimator:
-    """Passes one stamp per ``period_ns`` of stamp time, on a grid that starts at the first.
-
-    A stamp passes when it reaches the next grid point (so a poll at twice the rate gives the
-    full rate despite jitter); after a gap of more than a period, or when the stamps go back
-    (a bag played again), the grid restarts at that stamp.
-    """
-
-    def __init__(self, period_ns: int) -> None:
-        if period_ns < 0:
-            raise ValueError(f"period_ns = {period_ns}: must be >= 0")
-        self.period_ns = period_ns
-        self._next: int | None = None
-        self._last = -1
-
-    def due(self, stamp_ns: int) -> bool:
-        """Whether the sample stamped stamp_ns is to be logged."""
-        back = stamp_ns < self._last
-        self._last = stamp_ns
-        if self._next is None or back:
-            self._next = stamp_ns + self.period_ns
-            return True
-        if stamp_ns >= self._next:
-            self._next += self.period_ns
-            if self._next <= stamp_ns:
-                self._next = stamp_ns + self.period_ns
-            return True
-        return False
 
 
 class BackgroundLogger:

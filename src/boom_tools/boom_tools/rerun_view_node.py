@@ -1,13 +1,15 @@
 """rerun_view: the live rerun view of the graph, off the control path.
 
 Nothing of the view runs on the executor that runs the control chain. The node subscribes the
-graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES) on a helper node that no
+graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES; with ``decimated``, the
+default, the 50 Hz ``<topic>/view`` copies of the 2 kHz topics that the nodes publish,
+boom_sensors.ros_view, so that no control-rate topic gets a reader) on a helper node that no
 executor spins, as raw (serialized) messages with keep-last-1 history: the DDS layer keeps
 only the newest sample of each topic and no Python callback runs per message. A polling
 thread takes those newest samples ``rate_hz`` times per second (wall time), reads the stamp of
 the trigger topic (/sim/truth, or /boom/roll without it) from its CDR bytes and, when the
 stamp is new and due (at most ``rate_hz`` per second of stamp time as well,
-boom_tools.live_view.Decimator), offers the set to the logging thread through a bounded queue
+boom_sensors.decimation.GridDecimator), offers the set to the logging thread through a bounded queue
 (a full queue drops and counts, never blocks). The logging thread deserializes, batches and
 logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
@@ -43,9 +45,10 @@ from boom_msgs.msg import (
     RollEstimate,
     ValveCommand,
 )
+from boom_sensors.decimation import GridDecimator, period_ns_of
 from boom_sensors.ros_params import ParameterError, declare_schema, run_node
 
-from .live_view import SCHEMA, SOURCES, BackgroundLogger, Decimator, LiveSample
+from .live_view import SCHEMA, BackgroundLogger, LiveSample, view_topics
 from .traces import PLATFORM_DOFS
 
 __all__ = ["SCHEMA", "RerunViewNode", "main", "sample_from_messages", "stamp_ns"]
@@ -146,16 +149,19 @@ class RerunViewNode(Node):
         self.logger = BackgroundLogger(
             self._convert, self.adapter.log_samples, v["queue_size"], v["batch_size"],
             v["flush_after_s"])
-        self._decimator = Decimator(self._period_ns(v["rate_hz"]))
+        self._decimator = GridDecimator(period_ns_of(v["rate_hz"]))
         self._latest: dict[str, bytes] = {}
-        topics = SOURCES[v["sources"]]
+        self.topics = view_topics(v["sources"], v["decimated"])
+        """Subscribed topic -> the graph topic it stands for."""
+        topics = tuple(self.topics.values())
         self.trigger = "/sim/truth" if "/sim/truth" in topics else "/boom/roll"
         # The subscriptions live on a helper node that no executor spins: nothing of the view
         # runs on the control path; the polling thread takes the newest sample of each.
         self._sampler = Node("rerun_view_sampler", context=self.context,
                              start_parameter_services=False)
         order = [t for t in topics if t != self.trigger] + [self.trigger]
-        self._subs = [(t, self._sampler.create_subscription(TYPES[t], t, _unused, LATEST,
+        wire = {t: name for name, t in self.topics.items()}
+        self._subs = [(t, self._sampler.create_subscription(TYPES[t], wire[t], _unused, LATEST,
                                                             raw=True)) for t in order]
         self._last_offered_ns = -1
         self.polls = 0
@@ -168,13 +174,9 @@ class RerunViewNode(Node):
         if start_polling:
             self._poller.start()
 
-    @staticmethod
-    def _period_ns(rate_hz: float) -> int:
-        return round(1e9 / rate_hz)
-
     def _apply(self, values: dict[str, Any]) -> None:
         self.values = values
-        self._decimator.period_ns = self._period_ns(values["rate_hz"])
+        self._decimator.period_ns = period_ns_of(values["rate_hz"])
 
     def poll_once(self) -> bool:
         """Take the newest sample of every topic; offer a sample when the trigger is new and due.

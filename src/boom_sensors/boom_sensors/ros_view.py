@@ -1,0 +1,75 @@
+"""Control-rate publishers with a decimated copy on ``<topic>/view`` for the live view.
+
+The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
+reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
+and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
+publishes a control-rate topic the view shows also publishes a copy of it, decimated by stamp
+time (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to
+``view_rate_hz``, on ``<topic>/view`` with the same type. The copy is sent only while
+something subscribes to it; the check runs at the decimated rate, so a graph without a view
+pays one integer division per message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+from .decimation import VIEW_SUFFIX, GridDecimator, period_ns_of
+
+__all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher"]
+
+VIEW_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
+                      history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+                      durability=QoSDurabilityPolicy.VOLATILE)
+"""Reliable, keep the newest only: the view takes the latest sample when it polls."""
+
+
+def _stamp_ns(msg: Any) -> int:
+    s = msg.header.stamp
+    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+
+
+class ViewedPublisher:
+    """A publisher of ``topic`` plus its decimated copy on ``topic/view`` (module docstring).
+
+    Args:
+        node: The rclpy node that publishes.
+        msg_type: Message type (with a std_msgs/Header ``header``).
+        topic: The control-rate topic.
+        qos: Its QoS (the copy uses VIEW_QOS).
+        view_rate_hz: Rate of the copy, Hz; 0 = none.
+    """
+
+    def __init__(self, node: Any, msg_type: Any, topic: str, qos: QoSProfile,
+                 view_rate_hz: float) -> None:
+        self.full = node.create_publisher(msg_type, topic, qos)
+        self.view = node.create_publisher(msg_type, topic + VIEW_SUFFIX, VIEW_QOS)
+        self._grid = GridDecimator(period_ns_of(view_rate_hz))
+        self.view_sent = 0
+        """Copies published on the view topic."""
+
+    def set_view_rate(self, view_rate_hz: float) -> None:
+        """Change the copy's rate (a parameter set)."""
+        self._grid.period_ns = period_ns_of(view_rate_hz)
+
+    def view_due(self, stamp_ns: int) -> bool:
+        """Whether a message stamped ``stamp_ns`` goes to the view (due and subscribed)."""
+        return self._grid.due(stamp_ns) and self.view.get_subscription_count() > 0
+
+    def publish_view(self, msg: Any) -> None:
+        """Publish ``msg`` on the view topic only (after `view_due` said so)."""
+        self.view.publish(msg)
+        self.view_sent += 1
+
+    def publish(self, msg: Any) -> None:
+        """Publish ``msg`` on the topic, and on the view topic when it is due."""
+        self.full.publish(msg)
+        if self.view_due(_stamp_ns(msg)):
+            self.publish_view(msg)
+
+    def get_subscription_count(self) -> int:
+        """Subscriptions of the control-rate topic."""
+        count: int = self.full.get_subscription_count()
+        return count

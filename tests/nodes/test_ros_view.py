@@ -1,0 +1,107 @@
+"""The decimated <topic>/view copies (boom_sensors.ros_view): sent by stamp time, only while
+subscribed, at the rate each node's view_rate_hz sets at start and at run time."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+import pytest
+from builtin_interfaces.msg import Time
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from boom_msgs.msg import RollEstimate
+from boom_sensors.ros_qos import PUBLISH_QOS
+from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class FakePublisher:
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
+        self.sent: list[Any] = []
+        self.readers = 0
+
+    def publish(self, msg: Any) -> None:
+        self.sent.append(msg)
+
+    def get_subscription_count(self) -> int:
+        return self.readers
+
+
+class FakeNode:
+    def __init__(self) -> None:
+        self.pubs: dict[str, tuple[FakePublisher, Any]] = {}
+
+    def create_publisher(self, msg_type: Any, topic: str, qos: Any) -> FakePublisher:
+        del msg_type
+        pub = FakePublisher(topic)
+        self.pubs[topic] = (pub, qos)
+        return pub
+
+
+def _msg(stamp_ns: int) -> RollEstimate:
+    m = RollEstimate()
+    m.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+    return m
+
+
+def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
+    node = FakeNode()
+    pub = ViewedPublisher(node, RollEstimate, "/boom/roll", PUBLISH_QOS, 50.0)
+    full, view = node.pubs["/boom/roll"][0], node.pubs["/boom/roll/view"][0]
+    assert node.pubs["/boom/roll/view"][1] is VIEW_QOS
+    assert node.pubs["/boom/roll"][1] is PUBLISH_QOS
+    for k in range(400):  # 0.2 s at 2 kHz, nobody on the view
+        pub.publish(_msg(k * 500_000))
+    assert len(full.sent) == 400 and view.sent == [] and pub.view_sent == 0
+    view.readers = 1
+    for k in range(400, 4400):  # 2 s more, now subscribed: 50 Hz of stamp time
+        pub.publish(_msg(k * 500_000))
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in view.sent]
+    assert stamps == [200_000_000 + 20_000_000 * i for i in range(100)]
+    assert pub.view_sent == 100 and len(full.sent) == 4400
+    pub.set_view_rate(0.0)  # off at run time
+    for k in range(4400, 4800):
+        pub.publish(_msg(k * 500_000))
+    assert pub.view_sent == 100
+    pub.set_view_rate(10.0)
+    pub.publish(_msg(4800 * 500_000))
+    pub.publish(_msg(4801 * 500_000))
+    assert pub.view_sent == 101
+
+
+NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {
+    "roll_estimator": ("boom_sensors.roll_estimator_node", "RollEstimatorNode", {}, ("_pub",)),
+    "setpoint": ("boom_arc_controller.setpoint_node", "SetpointNode", {}, ("pub",)),
+    "valve_driver": ("boom_arc_controller.valve_driver_node", "ValveDriverNode", {}, ("_pub",)),
+    "cylinder_sensor": ("boom_sensors.cylinder_sensor_node", "CylinderSensorNode",
+                        {"autostart": False}, ("_pub",)),
+    "plant_sim": ("boom_plant_sim.plant_sim_node", "PlantSimNode",
+                  {"scenario": str(ROOT / "config" / "scenarios" / "paper_tc1.yaml"),
+                   "duration_s": 0.01}, ("pub_state", "pub_truth")),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_view_rate_is_set_at_start_and_at_run_time(ctx: Context, name: str) -> None:
+    module, cls, overrides, attrs = NODES[name]
+    node = getattr(importlib.import_module(module), cls)(
+        context=ctx,
+        cli_args=["--ros-args", "--params-file", str(ROOT / "config" / f"{name}.yaml")],
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    try:
+        pubs = [getattr(node, a) for a in attrs]
+        assert [p._grid.period_ns for p in pubs] == [20_000_000] * len(pubs)  # 50 Hz
+        (ok,) = node.set_parameters([Parameter("view_rate_hz", value=10.0)])
+        assert ok.successful
+        assert [p._grid.period_ns for p in pubs] == [100_000_000] * len(pubs)
+        (bad,) = node.set_parameters([Parameter("view_rate_hz", value=-1.0)])
+        # rclpy's own range check (the descriptor's floating_point_range) answers first
+        assert not bad.successful and "view_rate_hz" in bad.reason and "-1.0" in bad.reason
+        assert [p._grid.period_ns for p in pubs] == [100_000_000] * len(pubs)  # unchanged
+    finally:
+        node.destroy_node()
