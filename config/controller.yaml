@@ -46,5 +46,9 @@ controller:
     state_frame_id: "boom_cylinder"
     # publish /diagnostics every N periods (and at every hold or re-engage).
     diagnostics_every_periods: 2000  # in [1, 1000000000]
+    # fully qualified name of a controller node (e.g. /controller) whose run-time parameter changes
+    # this node copies from /parameter_events (the hot standby follows the primary's law and gains,
+    # docs/SAFETY.md); '' = none.
+    follow_node: ""  # read-only
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

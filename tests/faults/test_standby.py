@@ -43,6 +43,14 @@ END_S = 6.5
 SAFE_ROLL_DEG = 1.6  # docs/SAFETY.md
 
 
+def keep(into: dict[int, float]) -> Any:
+    """A subscription callback that keeps the first command voltage of each stamp."""
+    def on_command(m: Any) -> None:
+        into.setdefault(stamp_ns(m), float(m.voltage_v))
+
+    return on_command
+
+
 def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_envelope(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -58,11 +66,6 @@ def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_e
     primary: dict[int, float] = {}
     standby: dict[int, float] = {}
     diags: list[Any] = []
-    def keep(into: dict[int, float]) -> Any:
-        def on_command(m: Any) -> None:
-            into.setdefault(stamp_ns(m), float(m.voltage_v))
-
-        return on_command
 
     def on_diag(m: Any) -> None:
         diags.extend((stamp_ns(m), s) for s in m.status)
@@ -127,3 +130,54 @@ def test_standby_takes_over_from_a_killed_controller_and_keeps_the_boom_in_the_e
         graph.executor.remove_node(probe)
         probe.destroy_node()
         graph.close()
+
+
+def _gain_change_run(follow: bool) -> tuple[Any, Any, dict[int, float], dict[int, float]]:
+    """1.5 s with the standby; at 0.5 s the primary's arc.k1 goes 50 -> 80 at run time."""
+    overrides: dict[str, dict[str, Any]] = {
+        "controller": {"controller": "arc"},
+        "plant_sim": {"scenario": str(TC1), "duration_s": 1.5, "lockstep_timeout_s": 10.0}}
+    if not follow:
+        overrides["controller_standby"] = {"follow_node": ""}
+    graph = Graph(CONFIG, overrides, domain_id=next(_domains), standby=True)
+    probe = Node("standby_probe", context=graph.context)
+    primary: dict[int, float] = {}
+    standby: dict[int, float] = {}
+    probe.create_subscription(ValveCommand, "/boom/valve/command", keep(primary), QOS)
+    probe.create_subscription(ValveCommand, "/boom/valve/command_standby", keep(standby), QOS)
+    graph.executor.add_node(probe)
+    try:
+        graph.spin_until(lambda: graph.plant.rig.k >= 1000)
+        (ok,) = graph.nodes["controller"].set_parameters([Parameter("arc.k1", value=80.0)])
+        assert ok.successful
+        graph.spin_until(lambda: False)
+        for _ in range(20):  # the last messages in flight
+            graph.executor.spin_once(timeout_sec=0.01)
+        values = dict(graph.nodes["controller_standby"].values)
+        followed = graph.nodes["controller_standby"].followed
+        return values, followed, primary, standby
+    finally:
+        graph.executor.remove_node(probe)
+        probe.destroy_node()
+        graph.close()
+
+
+def test_standby_copies_the_primarys_run_time_parameter_changes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """follow_node (set by standby_setup): a gain set on the primary at run time reaches the
+    standby, so a failover later hands the valve to the same law; without it they drift."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    values, followed, primary, standby = _gain_change_run(follow=True)
+    assert values["follow_node"] == "/controller"
+    assert values["arc.k1"] == 80.0 and followed == 1
+    late = [k for k in sorted(set(primary) & set(standby)) if k >= 1_000 * 500_000]
+    assert len(late) >= 1900
+    gap = max(abs(primary[k] - standby[k]) for k in late)
+    values0, followed0, primary0, standby0 = _gain_change_run(follow=False)
+    assert values0["arc.k1"] == 50.0 and followed0 == 0
+    gap0 = max(abs(primary0[k] - standby0[k]) for k in late if k in primary0 and k in standby0)
+    print(f"\nlargest |u_primary - u_standby| after the change: {gap:.3g} V following, "
+          f"{gap0:.3g} V not following")
+    assert gap == 0.0
+    assert gap0 > 0.01

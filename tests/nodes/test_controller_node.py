@@ -18,6 +18,7 @@ import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -354,6 +355,17 @@ def test_invalid_timeout_parameter_refuses_to_start() -> None:
                 Parameter("state_timeout_s", value=-1.0)])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize(("name", "problem"), [
+    ("controller", "follow_node = 'controller': must be '' (none) or a fully qualified node "
+                   "name such as '/controller'"),
+    ("/controller", "follow_node = '/controller': this node itself; name another controller"),
+])
+def test_follow_node_must_name_another_node(ctx: Context, name: str, problem: str) -> None:
+    with pytest.raises(ParameterError) as err:
+        ControllerNode(context=ctx, parameter_overrides=[Parameter("follow_node", value=name)])
+    assert problem in str(err.value)
 
 
 def test_the_staleness_timer_waits_while_inputs_flow_and_holds_when_they_stop() -> None:

@@ -24,17 +24,21 @@ of the clock restarts θ̂, the integrator and the observer, is logged and count
 
 from __future__ import annotations
 
+import re
 import sys
 from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import qos_profile_parameter_events
 from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
-from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
+from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
@@ -71,6 +75,16 @@ def _theta_order(v: Mapping[str, Any]) -> str | None:
         f"arc.theta_min must be below arc.theta_max elementwise (index {bad[0]}: "
         f"{lo[bad[0]]!r} >= {hi[bad[0]]!r})"
     )
+
+
+_NODE_NAME = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
+
+
+def _follow_node_name(v: Mapping[str, Any]) -> str | None:
+    name = v["follow_node"]
+    return None if name == "" or _NODE_NAME.fullmatch(name) else (
+        f"follow_node = {name!r}: must be '' (none) or a fully qualified node name such as "
+        "'/controller'")
 
 
 SCHEMA = Schema(
@@ -121,12 +135,24 @@ SCHEMA = Schema(
               "/boom/cylinder/state"),
         Param("diagnostics_every_periods", 2000, "publish /diagnostics every N periods (and at "
               "every hold or re-engage)", min=1, max=1_000_000_000),
+        Param("follow_node", "", "fully qualified name of a controller node (e.g. /controller) "
+              "whose run-time parameter changes this node copies from /parameter_events (the "
+              "hot standby follows the primary's law and gains, docs/SAFETY.md); '' = none",
+              read_only=True),
     ),
-    cross_checks=(_theta_order,),
+    cross_checks=(_theta_order, _follow_node_name),
 )
+
+def _differs(new: Any, old: Any) -> bool:
+    if isinstance(old, tuple):
+        return tuple(float(x) for x in new) != old
+    return bool(new != old)
+
 
 RELIABLE = SUBSCRIBE_QOS
 """Subscriptions (and tests): boom_sensors.ros_qos."""
+FOLLOWED = frozenset(p.name for p in SCHEMA.params if not p.read_only)
+"""What follow_node copies: every parameter that may change at run time."""
 SETPOINT, STATE = 0, 1
 VALVE_NOT_APPLIED = ("valve not driven (/boom/valve/applied enabled = false: disabled, watchdog, "
                      "override, monitor-only or stroke soft limit)")
@@ -178,6 +204,15 @@ class ControllerNode(Node):
                                  lambda m: self._on_input(STATE, m), RELIABLE)
         self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.followed = 0
+        """Parameter changes copied from follow_node."""
+        if v["follow_node"] == self.get_fully_qualified_name():
+            self.destroy_node()
+            raise ParameterError("controller", [
+                f"follow_node = {v['follow_node']!r}: this node itself; name another controller"])
+        if v["follow_node"]:
+            self.create_subscription(ParameterEvent, "/parameter_events", self._on_followed,
+                                     qos_profile_parameter_events)
         self._cmd = ValveCommand(enabled=True)
         self._cmd.header.frame_id = "boom_valve"
         clock = self.get_clock()
@@ -203,6 +238,29 @@ class ControllerNode(Node):
     def _apply(self, values: dict[str, Any]) -> None:
         self.supervisor.request(supervisor_config(values))
         self.values = values
+
+    def _on_followed(self, event: ParameterEvent) -> None:
+        """follow_node changed parameters: set the same ones here (validated as any set)."""
+        if event.node != self.values["follow_node"]:
+            return
+        params = [Parameter(p.name, value=parameter_value_to_python(p.value))
+                  for p in (*event.new_parameters, *event.changed_parameters)
+                  if p.name in FOLLOWED]
+        # only what differs: two controllers that follow each other then stop after one copy
+        params = [p for p in params if _differs(p.value, self.values[p.name])]
+        if not params:
+            return
+        results = self.set_parameters(params)
+        for p, r in zip(params, results, strict=True):
+            if r.successful:
+                self.followed += 1
+            else:
+                self.get_logger().warning(
+                    f"follow_node {event.node}: {p.name} = {p.value!r} not copied: {r.reason}")
+        done = [f"{p.name} = {p.value!r}" for p, r in zip(params, results, strict=True)
+                if r.successful]
+        if done:
+            self.get_logger().info(f"follow_node {event.node}: copied {', '.join(done)}")
 
     # --- time
     def _now_ns(self) -> int:

@@ -69,7 +69,8 @@ def standby_setup(
     executable renamed ``controller_standby`` with its command and status topics remapped; its
     parameters are ``config/controller.yaml``'s values (that file's key is ``controller``, so
     it does not apply to the renamed node by itself), then the primary's overrides (the same
-    law), then its own. The valve driver listens to the mux.
+    law), ``follow_node: /controller`` (it copies the primary's run-time parameter changes),
+    then its own. The valve driver listens to the mux.
     """
     import yaml
 
@@ -92,6 +93,7 @@ def standby_setup(
     params = _merge({"valve_driver": {"command_topic": mux["output_topic"]}}, given)
     params["controller_standby"] = {**ctrl["controller"]["ros__parameters"],
                                     **given.get("controller", {}),
+                                    "follow_node": "/controller",
                                     **given.get("controller_standby", {})}
     return remaps, params
 
