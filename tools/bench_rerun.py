@@ -26,13 +26,14 @@ it closes) and the .rrd size, the load average and how busy both cores were (/pr
 first the publication cost with the view's reader in another process. ``--repeats 0`` gives
 that publication cost only.
 
-    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats 3]
+    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats 3] [--period-s 0.001]
 
 ``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
 ``<topic>/view`` copies and the 100 Hz status and platform topics), ``full-rate`` (``decimated:
 false``: the 2 kHz topics themselves, the design before the copies) or ``both`` (each repeat
-runs without the view, with it on the copies and with it on the 2 kHz topics, alternating; a
-last table row gives the medians).
+runs without the view, with it on the copies and with it on the 2 kHz topics, the order
+rotated from repeat to repeat; a last table row gives the medians, then the differences to the
+run without the view of the same repeat).
 """
 
 from __future__ import annotations
@@ -109,7 +110,8 @@ def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str,
 
 
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
-                tmp: Path, nice: int = 0, decimated: bool = True) -> dict[str, Any]:
+                tmp: Path, nice: int = 0, decimated: bool = True,
+                period_s: float = 0.0005) -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
@@ -121,9 +123,11 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
     view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated) if with_view
             else None)
-    graph = Graph(CONFIG, {"controller": {"controller": "arc"},
+    graph = Graph(CONFIG, {"controller": {"controller": "arc", "control_period_s": period_s},
+                           "setpoint": {"control_period_s": period_s},
                            "plant_sim": {"scenario": TC1, "mode": "realtime",
-                                         "duration_s": duration_s}}, dom)
+                                         "duration_s": duration_s,
+                                         "control_period_s": period_s}}, dom)
     m: dict[str, Any] = {}
     try:
         if view is not None:
@@ -333,23 +337,24 @@ def _cases(reads: str) -> list[tuple[str, bool | None]]:
 
 
 def main_process(args: argparse.Namespace) -> None:
-    """--view process: the graph here, the view as its own process; alternating, repeats."""
+    """--view process: the graph here, the view as its own process; order rotated per repeat."""
     if args.mode != "realtime":
         raise SystemExit("bench_rerun: --view process measures the real-time graph only")
     alone, remote = publish_cost_remote()
-    print(f"publication CPU (best of 3 x 20000): {alone:.2f} us alone, {remote:.2f} us with "
-          f"the view process's keep-last-1 reader in another process (+{remote - alone:.2f})",
-          flush=True)
+    print(f"publication CPU of a 2 kHz topic (best of 3 x 20000): {alone:.2f} us alone, "
+          f"{remote:.2f} us with a keep-last-1 reader of it in another process (the view "
+          f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
     cases = _cases(args.reads)
     for label, decimated in cases[1:]:
         print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
     rows: dict[tuple[int, str], dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeats):
-            for label, decimated in cases:
+            turn = rep % len(cases)  # rotate the order: a drift of the machine hits each case
+            for label, decimated in cases[turn:] + cases[:turn]:
                 with_view = decimated is not None
                 m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
-                                Path(tmp), args.view_nice, bool(decimated))
+                                Path(tmp), args.view_nice, bool(decimated), args.period_s)
                 rows[(rep + 1, label)] = m
                 what = (f"with rerun_view as its own process ({args.sources}, "
                         f"{args.rate_hz:g} Hz, nice {args.view_nice}, {label})" if with_view
@@ -364,7 +369,8 @@ def main_process(args: argparse.Namespace) -> None:
                              f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), "
                              f"exit {m['view_rc']}, subscribed after "
                              f"{m['view_match_s']:.1f} s")
-                print(f"[{rep + 1}] realtime 2 kHz, graph in this process, {what}: tick "
+                print(f"[{rep + 1}] realtime {1e-3 / args.period_s:g} kHz, graph in this "
+                      f"process, {what}: tick "
                       f"lateness p50 {m['tick_lateness_p50_us']:.0f} us, p99 "
                       f"{m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} "
                       f"us; missed deadlines {m['missed_deadlines']} "
@@ -378,7 +384,6 @@ def main_process(args: argparse.Namespace) -> None:
     print("| run | " + " | ".join(f"{c}: missed, executor CPU per period, M_e" for c in labels)
           + " |")
     print("|---" * (len(labels) + 1) + "|")
-
     def cell(ms: list[dict[str, Any]]) -> str:
         med = statistics.median
         return (f"{med(100 * m['missed_fraction'] for m in ms):.1f} %, "
@@ -389,6 +394,17 @@ def main_process(args: argparse.Namespace) -> None:
         print(f"| {rep} | " + " | ".join(cell([rows[(rep, c)]]) for c in labels) + " |")
     print("| median | " + " | ".join(
         cell([rows[(r, c)] for r in range(1, args.repeats + 1)]) for c in labels) + " |")
+    # paired differences against the run without the view of the same repeat
+    for c in labels[1:]:
+        dm = [100 * (rows[(r, c)]["missed_fraction"] - rows[(r, "without")]["missed_fraction"])
+              for r in range(1, args.repeats + 1)]
+        dc = [rows[(r, c)]["executor_cpu_us_per_period"]
+              - rows[(r, "without")]["executor_cpu_us_per_period"]
+              for r in range(1, args.repeats + 1)]
+        print(f"{c} minus without, per repeat: missed "
+              f"{', '.join(f'{x:+.1f}' for x in dm)} points (median {statistics.median(dm):+.1f}), "
+              f"executor CPU {', '.join(f'{x:+.0f}' for x in dc)} us per period "
+              f"(median {statistics.median(dc):+.0f})", flush=True)
 
 
 def main() -> None:
@@ -406,11 +422,14 @@ def main() -> None:
                     help="--view process: run the view at this niceness (nice -n; 0 = as the "
                          "graph)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
+    ap.add_argument("--period-s", type=float, default=0.0005,
+                    help="--view process: control period of the real-time graph (0.0005: "
+                         "2 kHz; 0.001: 1 kHz, where the one-process loop has headroom)")
     ap.add_argument("--reads", default="copies", choices=(*READS, "both"),
                     help="copies: the view reads the nodes' 50 Hz /view copies (its default); "
                          "full-rate: the 2 kHz topics (decimated:=false, the design before "
                          "the copies); both: each repeat runs without, with copies and with "
-                         "full-rate, alternating (--view process only)")
+                         "full-rate, in an order rotated per repeat (--view process only)")
     args = ap.parse_args()
     if args.view == "process":
         return main_process(args)

@@ -64,14 +64,23 @@ def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in view.sent]
     assert stamps == [200_000_000 + 20_000_000 * i for i in range(100)]
     assert pub.view_sent == 100 and len(full.sent) == 4400
+    # a state change (the valve driver's last 0 V) in an interval already sent: forced
+    pub.publish(_msg(4399 * 500_000), force_view=True)
+    assert pub.view_sent == 101
+    view.readers = 0
+    pub.publish(_msg(4399 * 500_000), force_view=True)  # nobody listens: still nothing
+    assert pub.view_sent == 101
+    view.readers = 1
     pub.set_view_rate(0.0)  # off at run time
     for k in range(4400, 4800):
         pub.publish(_msg(k * 500_000))
-    assert pub.view_sent == 100
-    pub.set_view_rate(10.0)
-    pub.publish(_msg(4800 * 500_000))
-    pub.publish(_msg(4801 * 500_000))
     assert pub.view_sent == 101
+    pub.publish(_msg(4800 * 500_000), force_view=True)  # off: not even forced
+    assert pub.view_sent == 101
+    pub.set_view_rate(10.0)
+    pub.publish(_msg(4801 * 500_000))
+    pub.publish(_msg(4802 * 500_000))
+    assert pub.view_sent == 102
 
 
 NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -37,7 +38,7 @@ from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
-_domains = domain_ids(86, 4)
+_domains = domain_ids(95, 8)
 RERUN_IMPORT = re.compile(r"^\s*(?:import|from)\s+rerun(?:[.\s]|$)", re.MULTILINE)
 
 
@@ -112,6 +113,13 @@ def test_decimator_passes_one_stamp_per_period_and_restarts() -> None:
     # another start: the same grid points, so two nodes decimate onto the same stamps
     late = GridDecimator(20_000_000)
     assert [s for s in stamps[7:] if late.due(s)] == [3_500_000, *passed[1:]]
+    # a new period starts a new grid; setting the same one keeps it
+    again = GridDecimator(20_000_000)
+    assert again.due(100_000_000)  # interval 5
+    again.period_ns = 20_000_000
+    assert not again.due(105_000_000)
+    again.period_ns = 25_000_000
+    assert again.due(125_000_000)  # interval 5 of the new grid: passes after the reset
     off = GridDecimator(period_ns_of(0.0))  # rate 0: nothing passes
     assert not any(off.due(s) for s in stamps)
     off.period_ns = 20_000_000
@@ -237,6 +245,65 @@ def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path,
         pytest.approx([1e-4 * 20 * i for i in range(20)]))
     assert [v[0] for v in data["series/platform/roll_rad"]["Scalars:scalars"]] == (
         pytest.approx([1e-3 * 20 * i for i in range(20)]))
+
+
+def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
+                                                             tmp_path: Path) -> None:
+    """Real time: /sim/truth/view goes out in the plant's tick, the chain's copies of the same
+    period later. A poll in between holds the sample back (at most COHERENCE_POLLS polls)
+    instead of logging truth of one interval with the setpoint of the one before."""
+    from boom_tools.rerun_view_node import COHERENCE_POLLS
+
+    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
+        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
+        parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "c.rrd"))])
+    pub = rclpy.create_node("fake_graph", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    try:
+        p_truth = pub.create_publisher(PlantTruth, "/sim/truth/view", 10)
+        p_sp = pub.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint/view", 10)
+        ex.add_node(pub)
+        for _ in range(500):
+            if min(p.get_subscription_count() for p in (p_truth, p_sp)) == 1:
+                break
+            ex.spin_once(timeout_sec=0.01)
+
+        def send(pub_: Any, msg: Any, t_s: float) -> None:
+            msg.header.stamp = time_msg(t_s)
+            pub_.publish(msg)
+
+        def poll_until_taken(topic: str, t_s: float) -> bool:
+            got = False
+            for _ in range(500):  # bounded: until the message was taken
+                got = view.poll_once() or got
+                if _latest_ns(view, topic) == round(t_s * 1e9):
+                    return got
+            raise AssertionError(f"{topic} at {t_s} s never arrived")
+
+        send(p_sp, CylinderSetpoint(position_m=0.001), 0.0)
+        send(p_truth, PlantTruth(stroke_m=0.001), 0.0)
+        assert poll_until_taken("/sim/truth", 0.0)  # both at 0.0: offered at once
+        send(p_truth, PlantTruth(stroke_m=0.002), 0.02)  # the setpoint's 0.02 s not yet
+        assert not poll_until_taken("/sim/truth", 0.02)
+        assert view.waits >= 1
+        send(p_sp, CylinderSetpoint(position_m=0.002), 0.02)
+        assert poll_until_taken("/boom/cylinder/setpoint", 0.02)  # now the pair is complete
+        # a setpoint that stops: the next samples go out after COHERENCE_POLLS polls each
+        send(p_truth, PlantTruth(stroke_m=0.003), 0.04)
+        poll_until_taken("/sim/truth", 0.04)
+        polls = [view.poll_once() for _ in range(COHERENCE_POLLS)]
+        assert sum(polls) == 1 and view.waits >= 1 + COHERENCE_POLLS
+        counters = view.close()
+    finally:
+        ex.shutdown()
+        view.destroy_node()
+        pub.destroy_node()
+    assert counters["offered"] == 3 and counters["logged"] == 3
+    data = read_rrd(tmp_path / "c.rrd")
+    assert [v[0] for v in data["series/cylinder/setpoint_m"]["Scalars:scalars"]] == (
+        pytest.approx([0.001, 0.002, 0.002]))
+    assert [v[0] for v in data["series/cylinder/position_m"]["Scalars:scalars"]] == (
+        pytest.approx([0.001, 0.002, 0.003]))
 
 
 def test_config_file_holds_the_schema_defaults() -> None:

@@ -245,7 +245,8 @@ class ValveDriverNode(LifecycleNode):
         self.state = new_state
         self._null_backend()
         if was_active and self._last_stamp is not None:
-            self._publish_applied(self._last_stamp, Decision(0.0, False, False, "inactive"))
+            self._publish_applied(self._last_stamp, Decision(0.0, False, False, "inactive"),
+                                  state_change=True)
         self._report(self._last_stamp or self.get_clock().now().to_msg(), "inactive",
                      force=True)
 
@@ -265,13 +266,18 @@ class ValveDriverNode(LifecycleNode):
 
     # --- data ---------------------------------------------------------------------------------
 
-    def _publish_applied(self, stamp: Time, d: Decision) -> None:
+    def _publish_applied(self, stamp: Time, d: Decision, state_change: bool = False) -> None:
+        """Publish the applied command (and its /view copy when due).
+
+        ``state_change``: the last word before commands stop (stop, disable); the /view copy
+        gets it too, although its stamp is that of the last command.
+        """
         out = self._out  # one message object, refilled (published by value)
         out.header.stamp = stamp
         out.voltage_v = d.voltage_v
         out.saturated = d.saturated
         out.enabled = d.applied
-        self._pub.publish(out)
+        self._pub.publish(out, force_view=state_change)
 
     def _drive(self, stamp: Time, d: Decision) -> None:
         if self.backend is not None:
@@ -331,7 +337,9 @@ class ValveDriverNode(LifecycleNode):
         if was and not self.output.enabled:
             self._null_backend()
             if self._last_stamp is not None:
-                self._publish_applied(self._last_stamp, Decision(0.0, False, False, "disabled"))
+                self._publish_applied(self._last_stamp,
+                                      Decision(0.0, False, False, "disabled"),
+                                      state_change=True)
         response.success = True
         response.message = (
             "valve output enabled" if self.output.enabled else "valve output disabled (0 V)"

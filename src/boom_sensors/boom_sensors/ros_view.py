@@ -6,8 +6,11 @@ and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: e
 publishes a control-rate topic the view shows also publishes a copy of it, decimated by stamp
 time (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to
 ``view_rate_hz``, on ``<topic>/view`` with the same type. The copy is sent only while
-something subscribes to it; the check runs at the decimated rate, so a graph without a view
-pays one integer division per message.
+something subscribes to it; that check runs at the decimated rate. A graph without a view pays
+the stamp read and the grid test per message: 0.5 µs per publication measured (0.87 against
+0.39 µs for a bare publish call on a stand-in publisher, timeit), 5 to 6 publications per
+period. A state change that must reach the view although its stamp lies in an interval
+already sent (the valve driver's last 0 V on stop or disable) is forced.
 """
 
 from __future__ import annotations
@@ -17,18 +20,17 @@ from typing import Any
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from .decimation import VIEW_SUFFIX, GridDecimator, period_ns_of
+from .stamp_pairing import stamp_ns
 
 __all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher"]
 
-VIEW_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
+VIEW_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
                       history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                       durability=QoSDurabilityPolicy.VOLATILE)
-"""Reliable, keep the newest only: the view takes the latest sample when it polls."""
-
-
-def _stamp_ns(msg: Any) -> int:
-    s = msg.header.stamp
-    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+"""Best effort, keep the newest only (as sensor-data topics): the view takes the latest sample
+when it polls, and a lost copy is not worth an acknowledgement or a resend by the control
+node's DDS threads. A reliable subscription does not match it (``ros2 topic echo`` adapts to the
+publisher)."""
 
 
 class ViewedPublisher:
@@ -63,10 +65,16 @@ class ViewedPublisher:
         self.view.publish(msg)
         self.view_sent += 1
 
-    def publish(self, msg: Any) -> None:
-        """Publish ``msg`` on the topic, and on the view topic when it is due."""
+    def publish(self, msg: Any, force_view: bool = False) -> None:
+        """Publish ``msg`` on the topic, and on the view topic when it is due.
+
+        ``force_view``: also when its interval was sent already (a state change the view
+        must show; still only while subscribed).
+        """
         self.full.publish(msg)
-        if self.view_due(_stamp_ns(msg)):
+        due = self.view_due(stamp_ns(msg))
+        if due or (force_view and self._grid.period_ns
+                   and self.view.get_subscription_count() > 0):
             self.publish_view(msg)
 
     def get_subscription_count(self) -> int:

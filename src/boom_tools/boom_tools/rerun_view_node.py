@@ -9,7 +9,8 @@ only the newest sample of each topic and no Python callback runs per message. A 
 thread takes those newest samples ``rate_hz`` times per second (wall time), reads the stamp of
 the trigger topic (/sim/truth, or /boom/roll without it) from its CDR bytes and, when the
 stamp is new and due (at most ``rate_hz`` per second of stamp time as well,
-boom_sensors.decimation.GridDecimator), offers the set to the logging thread through a bounded queue
+boom_sensors.decimation.GridDecimator) and no other control-rate topic is still behind it
+(for at most COHERENCE_POLLS polls), offers the set to the logging thread through a bounded queue
 (a full queue drops and counts, never blocks). The logging thread deserializes, batches and
 logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
@@ -48,16 +49,25 @@ from boom_msgs.msg import (
 from boom_sensors.decimation import GridDecimator, period_ns_of
 from boom_sensors.ros_params import ParameterError, declare_schema, run_node
 
-from .live_view import SCHEMA, BackgroundLogger, LiveSample, view_topics
+from .live_view import SCHEMA, VIEWED, BackgroundLogger, LiveSample, view_topics
 from .traces import PLATFORM_DOFS
 
 __all__ = ["SCHEMA", "RerunViewNode", "main", "sample_from_messages", "stamp_ns"]
 
 LATEST = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+    reliability=QoSReliabilityPolicy.BEST_EFFORT, history=QoSHistoryPolicy.KEEP_LAST, depth=1,
     durability=QoSDurabilityPolicy.VOLATILE,
 )
-"""Reliable (matches the graph's publishers), keep only the newest sample: the poll takes it."""
+"""Best effort, keep only the newest sample: the poll takes it. Best effort matches the
+best-effort /view copies and the graph's reliable publishers alike, and it asks the graph for
+no acknowledgements and no resends: the view is not worth one resend on the graph's side."""
+COHERENCE_POLLS = 3
+"""Polls a due sample waits while another control-rate topic's newest message is older than
+the trigger's (in real time /sim/truth goes out in the plant's tick, the chain's messages of
+the same period 0.3-1 ms later): at most 3 x 10 ms at 50 Hz, so a topic that stopped slows the
+view (to one sample per four polls) but does not stop it."""
+SILENT_WARNING_S = 5.0
+"""Wall time after which a view that has received nothing on its trigger topic warns once."""
 TYPES: dict[str, Any] = {
     "/sim/truth": PlantTruth,
     "/boom/roll": RollEstimate,
@@ -164,6 +174,10 @@ class RerunViewNode(Node):
         self._subs = [(t, self._sampler.create_subscription(TYPES[t], wire[t], _unused, LATEST,
                                                             raw=True)) for t in order]
         self._last_offered_ns = -1
+        self._waited = 0
+        self.waits = 0
+        """Polls that held a due sample back for a lagging topic (COHERENCE_POLLS)."""
+        self._warned_silent = False
         self.polls = 0
         self.poll_cpu_s = 0.0
         """CPU time of the polling thread (s), known after close()."""
@@ -196,10 +210,28 @@ class RerunViewNode(Node):
         if trig is None:
             return False
         stamp = stamp_ns(trig)
-        if stamp == self._last_offered_ns or not self._decimator.due(stamp):
+        if stamp == self._last_offered_ns:
             return False
+        if self._lagging(stamp) and self._waited < COHERENCE_POLLS:
+            self._waited += 1  # another topic's message of this stamp is still on its way
+            self.waits += 1
+            return False
+        if not self._decimator.due(stamp):
+            return False
+        self._waited = 0
         self._last_offered_ns = stamp
         return self.logger.offer((stamp, dict(self._latest)))
+
+    def _lagging(self, stamp: int) -> bool:
+        """Whether a /view copy's newest message is older than the trigger's.
+
+        Only with ``decimated``: the copies share one grid, so a sample's copies carry one
+        stamp. The 2 kHz topics (``decimated: false``) are always a period or so apart in
+        real time; there the mix is that period, as it always was.
+        """
+        return self.values["decimated"] and any(
+            stamp_ns(raw) < stamp for t, raw in self._latest.items()
+            if t in VIEWED and t != self.trigger)
 
     def _poll_loop(self) -> None:
         try:
@@ -208,13 +240,21 @@ class RerunViewNode(Node):
             self.poll_cpu_s = time.thread_time()
 
     def _poll_paced(self) -> None:
-        due = time.monotonic()
+        due = start = time.monotonic()
         while not self._stop.is_set():
             try:
                 self.poll_once()
             except Exception as exc:  # a destroyed context at shutdown: stop polling
                 self.logger.first_error = self.logger.first_error or f"poll: {exc}"
                 return
+            if (not self._warned_silent and self.trigger not in self._latest
+                    and time.monotonic() - start > SILENT_WARNING_S):
+                self._warned_silent = True
+                wire = next(w for w, t in self.topics.items() if t == self.trigger)
+                self.get_logger().warning(
+                    f"nothing on {wire} after {SILENT_WARNING_S:g} s: is the graph running "
+                    f"(ROS_DOMAIN_ID), is its view_rate_hz 0, or is this a replayed bag "
+                    f"(then -p decimated:=false)?")
             due += 0.5 / self.values["rate_hz"]  # twice the rate: the grid is not missed
             now = time.monotonic()
             if due < now:
