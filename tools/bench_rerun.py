@@ -26,7 +26,7 @@ it closes) and the .rrd size, the load average and how busy both cores were (/pr
 first the publication cost with the view's reader in another process. ``--repeats 0`` gives
 that publication cost only.
 
-    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats 3] [--period-s 0.001]
+    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats N] [--period-s T]
 
 ``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
 ``<topic>/view`` copies and the 100 Hz status and platform topics), ``full-rate`` (``decimated:
