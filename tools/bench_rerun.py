@@ -344,6 +344,8 @@ def main_process(args: argparse.Namespace) -> None:
     print(f"publication CPU of a 2 kHz topic (best of 3 x 20000): {alone:.2f} us alone, "
           f"{remote:.2f} us with a keep-last-1 reader of it in another process (the view "
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
+    if args.repeats < 1:
+        return  # --repeats 0: the publication cost only
     cases = _cases(args.reads)
     for label, decimated in cases[1:]:
         print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
@@ -424,7 +426,8 @@ def main() -> None:
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
-                         "2 kHz; 0.001: 1 kHz, where the one-process loop has headroom)")
+                         "2 kHz; 0.001: 1 kHz, where the one-process loop has headroom; above "
+                         "the valve driver's 2 ms deadline_s every period would trip it)")
     ap.add_argument("--reads", default="copies", choices=(*READS, "both"),
                     help="copies: the view reads the nodes' 50 Hz /view copies (its default); "
                          "full-rate: the 2 kHz topics (decimated:=false, the design before "

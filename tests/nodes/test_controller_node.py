@@ -368,6 +368,60 @@ def test_follow_node_must_name_another_node(ctx: Context, name: str, problem: st
     assert problem in str(err.value)
 
 
+def test_follow_node_copies_a_set_atomically_and_not_a_restart(ctx: Context) -> None:
+    """A follower (the hot standby's set-up) applies one set of the followed node as one set,
+    so values valid only together are copied; a (re)started followed node's declarations
+    (its file's values) are not copied over what the follower has."""
+    from rcl_interfaces.msg import ParameterEvent
+
+    follower = ControllerNode(context=ctx, cli_args=["--ros-args", "-r", "__node:=controller_b"],
+                              parameter_overrides=[Parameter("follow_node", value="/controller"),
+                                                   Parameter("arc.k1", value=60.0)])
+    primary = ControllerNode(context=ctx)
+    probe = Node("probe", context=ctx)
+    events: list[str] = []
+    def on_event(e: Any) -> None:
+        events.append(e.node)
+
+    probe.create_subscription(ParameterEvent, "/parameter_events", on_event, 100)
+    ex = SingleThreadedExecutor(context=ctx)
+    for n in (follower, primary, probe):
+        ex.add_node(n)
+    try:
+        lo, hi = primary.values["arc.theta_min"], primary.values["arc.theta_max"]
+        new_lo, new_hi = (1001.0, *lo[1:]), (2000.0, *hi[1:])  # valid together only
+        assert not primary.set_parameters([Parameter("arc.theta_min", value=list(new_lo))])[0] \
+            .successful
+        assert primary.set_parameters_atomically([
+            Parameter("arc.theta_min", value=list(new_lo)),
+            Parameter("arc.theta_max", value=list(new_hi))]).successful
+        for _ in range(200):  # bounded
+            if follower.values["arc.theta_min"] == new_lo:
+                break
+            ex.spin_once(timeout_sec=0.01)
+        assert follower.values["arc.theta_min"] == new_lo
+        assert follower.values["arc.theta_max"] == new_hi
+        assert (follower.followed, follower.follow_refused) == (2, 0)
+        # the primary restarts with the file's k1 (50): the follower keeps its 60
+        ex.remove_node(primary)
+        primary.destroy_node()
+        seen = events.count("/controller")
+        primary = ControllerNode(context=ctx)
+        ex.add_node(primary)
+        for _ in range(200):
+            if events.count("/controller") > seen:
+                break
+            ex.spin_once(timeout_sec=0.01)
+        for _ in range(20):  # and whatever else was in flight
+            ex.spin_once(timeout_sec=0.01)
+        assert events.count("/controller") > seen  # its declarations were published
+        assert follower.values["arc.k1"] == 60.0 and follower.followed == 2
+    finally:
+        ex.shutdown()
+        for n in (follower, primary, probe):
+            n.destroy_node()
+
+
 def test_the_staleness_timer_waits_while_inputs_flow_and_holds_when_they_stop() -> None:
     """The controller's staleness timer (half the 5 ms timeout) is restarted by the periods
     computed from good inputs before it falls due, so it never fires while they flow; when

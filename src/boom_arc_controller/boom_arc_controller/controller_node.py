@@ -205,7 +205,9 @@ class ControllerNode(Node):
         self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.followed = 0
-        """Parameter changes copied from follow_node."""
+        """Parameter values copied from follow_node."""
+        self.follow_refused = 0
+        """follow_node changes this node's schema refused (the two controllers then differ)."""
         if v["follow_node"] == self.get_fully_qualified_name():
             self.destroy_node()
             raise ParameterError("controller", [
@@ -243,24 +245,24 @@ class ControllerNode(Node):
         """follow_node changed parameters: set the same ones here (validated as any set)."""
         if event.node != self.values["follow_node"]:
             return
+        # changed only: the new_parameters of a (re)starting primary are its file's values,
+        # which must not undo what was tuned on a standby that is driving the valve
         params = [Parameter(p.name, value=parameter_value_to_python(p.value))
-                  for p in (*event.new_parameters, *event.changed_parameters)
-                  if p.name in FOLLOWED]
-        # only what differs: two controllers that follow each other then stop after one copy
+                  for p in event.changed_parameters if p.name in FOLLOWED]
         params = [p for p in params if _differs(p.value, self.values[p.name])]
         if not params:
             return
-        results = self.set_parameters(params)
-        for p, r in zip(params, results, strict=True):
-            if r.successful:
-                self.followed += 1
-            else:
-                self.get_logger().warning(
-                    f"follow_node {event.node}: {p.name} = {p.value!r} not copied: {r.reason}")
-        done = [f"{p.name} = {p.value!r}" for p, r in zip(params, results, strict=True)
-                if r.successful]
-        if done:
-            self.get_logger().info(f"follow_node {event.node}: copied {', '.join(done)}")
+        # one event is one set on the primary: applied together, as there (the cross-checks,
+        # e.g. theta_min < theta_max, hold for the whole set, not for each value alone)
+        result = self.set_parameters_atomically(params)
+        what = ", ".join(f"{p.name} = {p.value!r}" for p in params)
+        if result.successful:
+            self.followed += len(params)
+            self.get_logger().info(f"follow_node {event.node}: copied {what}")
+        else:
+            self.follow_refused += 1
+            self.get_logger().warning(
+                f"follow_node {event.node}: {what} not copied: {result.reason}")
 
     # --- time
     def _now_ns(self) -> int:

@@ -223,15 +223,20 @@ class RerunViewNode(Node):
         return self.logger.offer((stamp, dict(self._latest)))
 
     def _lagging(self, stamp: int) -> bool:
-        """Whether a /view copy's newest message is older than the trigger's.
+        """Whether a /view copy's newest message lies in an earlier interval than the trigger's.
 
-        Only with ``decimated``: the copies share one grid, so a sample's copies carry one
-        stamp. The 2 kHz topics (``decimated: false``) are always a period or so apart in
-        real time; there the mix is that period, as it always was.
+        Intervals of the view's own grid (1/rate_hz), not exact stamps: a copy stamped by
+        another clock (a sensor driver on a sprayer, the valve driver's deadline tick) a little
+        before the trigger is not late. Only with ``decimated``: the 2 kHz topics
+        (``decimated: false``) are always a period or so apart in real time; there the mix is
+        that period, as it always was.
         """
-        return self.values["decimated"] and any(
-            stamp_ns(raw) < stamp for t, raw in self._latest.items()
-            if t in VIEWED and t != self.trigger)
+        period = self._decimator.period_ns
+        if not self.values["decimated"] or period == 0:
+            return False
+        now = stamp // period
+        return any(stamp_ns(raw) // period < now for t, raw in self._latest.items()
+                   if t in VIEWED and t != self.trigger)
 
     def _poll_loop(self) -> None:
         try:
