@@ -109,6 +109,21 @@ def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str,
     return time.monotonic() - t0
 
 
+def _spin_to_end(graph: Graph, duration_s: float) -> dict[str, Any]:
+    """Spin the graph until the plant finishes (bounded); its metrics plus the executor CPU."""
+    plant = graph.plant
+    start = time.perf_counter()
+    cpu0 = time.thread_time()
+    limit = 120.0 + 5.0 * duration_s
+    while not plant.finished:
+        if time.perf_counter() - start > limit:
+            raise RuntimeError(f"run exceeded {limit:.0f} s")
+        graph.executor.spin_once(timeout_sec=0.1)
+    m = dict(plant.metrics())
+    m["executor_cpu_us_per_period"] = 1e6 * (time.thread_time() - cpu0) / max(m["periods"], 1)
+    return m
+
+
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
                 tmp: Path, nice: int = 0, decimated: bool = True,
                 period_s: float = 0.0005) -> dict[str, Any]:
@@ -133,17 +148,9 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
         if view is not None:
             m["view_match_s"] = _wait_view_matched(graph, view, sources, decimated)
             vcpu0 = _proc_cpu_s(view.pid)
-        plant = graph.plant
         busy0 = _machine_busy()
         start = time.perf_counter()
-        cpu0 = time.thread_time()
-        limit = 120.0 + 5.0 * duration_s
-        while not plant.finished:
-            if time.perf_counter() - start > limit:
-                raise RuntimeError(f"run exceeded {limit:.0f} s")
-            graph.executor.spin_once(timeout_sec=0.1)
-        m.update(plant.metrics())
-        m["executor_cpu_us_per_period"] = 1e6 * (time.thread_time() - cpu0) / max(m["periods"], 1)
+        m.update(_spin_to_end(graph, duration_s))
         wall = time.perf_counter() - start
         busy1 = _machine_busy()
         m["machine_busy_pct"] = 100.0 * (busy1[0] - busy0[0]) / max(busy1[1] - busy0[1], 1.0)
@@ -189,16 +196,8 @@ def run(duration_s: float, with_view: bool, sources: str, rate_hz: float,
                                      Parameter("rate_hz", value=rate_hz),
                                      Parameter("decimated", value=decimated)])
             graph.executor.add_node(view)
-        plant = graph.plant
         start = time.perf_counter()
-        cpu0 = time.thread_time()
-        limit = 120.0 + 5.0 * duration_s
-        while not plant.finished:
-            if time.perf_counter() - start > limit:
-                raise RuntimeError(f"run exceeded {limit:.0f} s")
-            graph.executor.spin_once(timeout_sec=0.1)
-        m = dict(plant.metrics())
-        m["executor_cpu_us_per_period"] = 1e6 * (time.thread_time() - cpu0) / max(m["periods"], 1)
+        m = _spin_to_end(graph, duration_s)
         if view is not None:
             m["view"] = view.close()
             m["view_cpu_s"] = view.poll_cpu_s + view.logger.cpu_s
