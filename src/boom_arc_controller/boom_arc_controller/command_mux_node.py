@@ -29,8 +29,7 @@ from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ValveCommand
 from boom_sensors.ros_params import (
-    ParameterError,
-    declare_schema,
+    declare_schema_or_destroy,
     diagnostics_message,
     run_node,
 )
@@ -82,11 +81,7 @@ class CommandMuxNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("command_mux", **kwargs)
-        try:
-            self.values = declare_schema(self, SCHEMA, self._apply)
-        except ParameterError:
-            self.destroy_node()
-            raise
+        self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
         self.mux = CommandMux(v["failover_s"])
         self._since_report = 0

@@ -43,8 +43,7 @@ from std_srvs.srv import SetBool
 from boom_msgs.msg import CylinderState, ValveCommand
 from boom_sensors.height_sensor_node import guard_change_state
 from boom_sensors.ros_params import (
-    ParameterError,
-    declare_schema,
+    declare_schema_or_destroy,
     diagnostics_message,
     run_node,
 )
@@ -116,11 +115,7 @@ class ValveDriverNode(LifecycleNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("valve_driver", **kwargs)
-        try:
-            self.values = declare_schema(self, SCHEMA, self._apply)
-        except ParameterError:
-            self.destroy_node()
-            raise
+        self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
         self.logic = ValveLogic(v)
         self.output = self.logic.output

@@ -28,7 +28,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import Range
 
-from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
+from boom_sensors.ros_params import (
+    declare_schema_or_destroy,
+    diagnostics_message,
+    run_node,
+)
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
 from boom_sensors.sensor_backends import DISTANCE_BACKENDS, open_distance_backend
@@ -131,11 +135,7 @@ class PolledSensorNode(LifecycleNode):
     def __init__(self, name: str, schema: Schema, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.schema = schema
-        try:
-            self.values = declare_schema(self, schema, self._apply)
-        except ParameterError:
-            self.destroy_node()
-            raise
+        self.values = declare_schema_or_destroy(self, schema, self._apply)
         self.backend: Any = None
         self.active = False
         self.state = "unconfigured"

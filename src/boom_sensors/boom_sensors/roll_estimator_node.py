@@ -37,7 +37,7 @@ from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
 from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_params import ParameterError, declare_schema, run_node
+from boom_sensors.ros_params import declare_schema_or_destroy, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema, topic_name_problem
@@ -205,11 +205,7 @@ class RollEstimatorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("roll_estimator", **kwargs)
-        try:
-            self.values = declare_schema(self, SCHEMA, self._apply)
-        except ParameterError:
-            self.destroy_node()
-            raise
+        self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
         self.names = sensor_names(v["sensor_names"])
         self.frames = [v["sensor_frame_prefix"] + n for n in self.names]

@@ -42,6 +42,7 @@ from boom_sensors.schema import Param, Schema
 __all__ = [
     "ParameterError",
     "declare_schema",
+    "declare_schema_or_destroy",
     "descriptor_for",
     "diagnostics_message",
     "param_values",
@@ -209,6 +210,23 @@ def declare_schema(
     node.add_on_set_parameters_callback(validate)
     node.add_post_set_parameters_callback(apply)
     return values
+
+
+def declare_schema_or_destroy(
+    node: Node,
+    schema: Schema,
+    on_apply: Callable[[dict[str, Any]], None],
+) -> dict[str, Any]:
+    """`declare_schema`, destroying ``node`` before the ParameterError propagates.
+
+    What a node's constructor calls first, so that a node refused at start leaves nothing
+    behind in its context.
+    """
+    try:
+        return declare_schema(node, schema, on_apply)
+    except ParameterError:
+        node.destroy_node()
+        raise
 
 
 def reduce_timer_slack() -> bool:

@@ -47,7 +47,7 @@ from boom_msgs.msg import (
     ValveCommand,
 )
 from boom_sensors.decimation import GridDecimator, period_ns_of
-from boom_sensors.ros_params import ParameterError, declare_schema, run_node
+from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
 
 from .live_view import SCHEMA, VIEWED, BackgroundLogger, LiveSample, view_topics
 from .traces import PLATFORM_DOFS
@@ -134,11 +134,7 @@ class RerunViewNode(Node):
     def __init__(self, adapter_factory: Any = None, start_polling: bool = True,
                  **kwargs: Any) -> None:
         super().__init__("rerun_view", **kwargs)
-        try:
-            self.values = declare_schema(self, SCHEMA, self._apply)
-        except ParameterError:
-            self.destroy_node()
-            raise
+        self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
         if adapter_factory is None:
             from .rerun_adapter import RerunAdapter
