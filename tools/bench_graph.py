@@ -3,23 +3,30 @@
     .venv/bin/python tools/bench_graph.py [--repeats 3] [--lockstep-s 10] [--realtime-s 60]
 
 1. Lockstep, whole graph, 0.5 ms period, all nodes in one process on one EventsExecutor:
-   cycles per second (median over repeats; target >= 3000, i.e. 1.5x real time).
+   cycles per second (median over repeats; target >= 3000, i.e. 1.5x real time), with the
+   in-process bus (boom_sensors.ros_intra, the default) and with every message through DDS
+   (``intra_process=False``), the two alternated within each repeat.
 2. Lockstep, each node its own process: cycles per second (target >= 2000, 1x real time).
 3. Real-time mode: plant timer lateness after each period boundary (p50/p99/max) and missed
    deadlines (periods without a tick), at 2 kHz with the second core idle and with it busy,
    and at 1 kHz; with all nodes in one process (one executor thread, so one core does all
-   the work and the second is idle) and with one process per node. Resident memory of each
-   node process.
+   the work and the second is idle; with and without the bus) and with one process per node.
+   Resident memory of each node process.
+
+``--only one-process`` skips the per-node-process cases.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import statistics
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from boom_plant_sim.ros_graph import run_in_process, run_in_processes
 
@@ -41,25 +48,38 @@ def main() -> None:
     ap.add_argument("--lockstep-s", type=float, default=10.0)
     ap.add_argument("--realtime-s", type=float, default=60.0)
     ap.add_argument("--skip-lockstep", action="store_true")
+    ap.add_argument("--only", choices=("all", "one-process"), default="all")
     args = ap.parse_args()
-    lockstep = () if args.skip_lockstep else (("one process", run_in_process),
-                                              ("one process per node", run_in_processes))
-    for label, runner in lockstep:
-        rates = []
-        for _ in range(args.repeats):
-            m = runner(TC1, "arc", CONFIG, duration_s=args.lockstep_s, domain_id=next(_dom))
-            rates.append(m["cycles_per_s"])
-        print(f"lockstep, {label}: median {statistics.median(rates):.0f} cycles/s = "
-              f"{statistics.median(rates) * 0.0005:.2f}x real time "
-              f"(runs: {', '.join(f'{r:.0f}' for r in rates)})", flush=True)
-        if runner is run_in_processes:
+    one: tuple[tuple[str, Callable[..., dict[str, Any]]], ...] = (
+        ("one process, in-process bus", run_in_process),
+           ("one process, all through DDS",
+            functools.partial(run_in_process, intra_process=False)))
+    per_node: tuple[tuple[str, Callable[..., dict[str, Any]]], ...] = (
+        () if args.only == "one-process" else (("one process per node", run_in_processes),))
+    if not args.skip_lockstep:
+        rates: dict[str, list[float]] = {label: [] for label, _ in one}
+        for _ in range(args.repeats):  # the two one-process variants side by side
+            for label, runner in one:
+                m = runner(TC1, "arc", CONFIG, duration_s=args.lockstep_s, domain_id=next(_dom))
+                rates[label].append(m["cycles_per_s"])
+        for label, runner in per_node:
+            rates[label] = []
+            for _ in range(args.repeats):
+                m = runner(TC1, "arc", CONFIG, duration_s=args.lockstep_s, domain_id=next(_dom))
+                rates[label].append(m["cycles_per_s"])
             print("  resident memory (MB): " + ", ".join(
                 f"{k} {v:.0f}" for k, v in m["rss_mb"].items()), flush=True)
+        for label, r in rates.items():
+            print(f"lockstep, {label}: median {statistics.median(r):.0f} cycles/s = "
+                  f"{statistics.median(r) * 0.0005:.2f}x real time "
+                  f"(runs: {', '.join(f'{x:.0f}' for x in r)})", flush=True)
+        a, b = (rates[label] for label, _ in one)
+        print(f"  bus / DDS, paired per repeat: "
+              f"{', '.join(f'{x / y:.2f}' for x, y in zip(a, b, strict=True))}", flush=True)
     cases = (("2 kHz, second core idle", 0.0005, False),
              ("2 kHz, second core busy", 0.0005, True),
              ("1 kHz, second core idle", 0.001, False))
-    runners = (("one process", run_in_process), ("one process per node", run_in_processes))
-    for where, runner in runners:
+    for where, runner in one + per_node:
         for label, period, busy in cases:
             hog = _busy() if busy else None
             try:

@@ -1,6 +1,6 @@
 """Where a lockstep period of the one-process graph goes (issue 3). Not a test: numbers.
 
-    .venv/bin/python tools/profile_graph.py [--duration-s 3] [--top 15]
+    .venv/bin/python tools/profile_graph.py [--duration-s 3] [--top 15] [--no-intra-process]
     .venv/bin/python tools/profile_graph.py --shared-clock-ab [--repeats 3] [--duration-s 3]
 
 Default: the whole graph in lockstep in this process (boom_plant_sim.ros_graph.run_in_process,
@@ -8,14 +8,16 @@ test 1, ARC) under cProfile. Printed: executor events per period (``spin_once`` 
 publications per period, the share of the profiled time spent inside rclpy's ``spin_once``
 itself (take, deserialization, executor) and inside ``publish``, and the functions of this
 project with the most cumulative time. cProfile slows the run about 2x; the shares, not the
-absolute times, are what it tells.
+absolute times, are what it tells. ``--no-intra-process``: every message through DDS, as
+before the in-process bus (boom_sensors.ros_intra).
 
 ``--shared-clock-ab``: an experiment, not a feature. Every sim-time node of the process
 subscribes ``/clock`` (four deliveries a period). This alternates runs of the stock graph and
 of one in which all those nodes' clocks hang on the first node's TimeSource (the others'
 ``/clock`` subscriptions destroyed: one delivery a period) and prints periods per second of
-each, unprofiled. It reaches into rclpy's private ``Node._time_source``, which is why the graph
-does not do it.
+each, unprofiled, both without the in-process bus (which sends /clock by function call
+anyway). It reaches into rclpy's private ``Node._time_source``, which is why the graph does
+not do it.
 """
 
 from __future__ import annotations
@@ -37,15 +39,15 @@ _dom = itertools.count(80)  # ROS domains 80-99: below bench_graph's 100+ and th
 DT = 0.0005
 
 
-def _run(duration_s: float) -> dict[str, Any]:
+def _run(duration_s: float, intra_process: bool = False) -> dict[str, Any]:
     return ros_graph.run_in_process(TC1, "arc", CONFIG, duration_s=duration_s,
-                                    domain_id=next(_dom))
+                                    domain_id=next(_dom), intra_process=intra_process)
 
 
-def profile(duration_s: float, top: int) -> None:
+def profile(duration_s: float, top: int, intra_process: bool) -> None:
     prof = cProfile.Profile()
     prof.enable()
-    m = _run(duration_s)
+    m = _run(duration_s, intra_process)
     prof.disable()
     periods = m["periods"]
     stats = pstats.Stats(prof)
@@ -117,11 +119,12 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--shared-clock-ab", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-intra-process", dest="intra_process", action="store_false")
     args = ap.parse_args()
     if args.shared_clock_ab:
         shared_clock_ab(args.repeats, args.duration_s)
     else:
-        profile(args.duration_s, args.top)
+        profile(args.duration_s, args.top, args.intra_process)
 
 
 if __name__ == "__main__":

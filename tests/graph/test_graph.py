@@ -23,11 +23,12 @@ TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
 _domains = domain_ids(0, 20)
 
 
-def _graph(controller: str = "arc", duration_s: float = 2.0) -> Graph:
+def _graph(controller: str = "arc", duration_s: float = 2.0,
+           intra_process: bool = True) -> Graph:
     return Graph(CONFIG, {
         "controller": {"controller": controller},
         "plant_sim": {"scenario": str(TC1), "duration_s": duration_s},
-    }, domain_id=next(_domains))
+    }, domain_id=next(_domains), intra_process=intra_process)
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +65,29 @@ def test_lockstep_is_deterministic_bit_for_bit() -> None:
             g.close()
     assert len(traces[0][0]) == 2000
     assert traces[0] == traces[1]
+
+
+def test_the_in_process_bus_carries_the_chain_and_changes_no_bit() -> None:
+    """boom_sensors.ros_intra: with the bus (the default) every message between the five
+    nodes goes by function call, /clock included; without it, all through DDS; the traces
+    are identical (the float32 of sensor_msgs/Range rounded as on the wire)."""
+    runs = {}
+    for intra in (True, False):
+        g = _graph("arc", 1.0, intra_process=intra)
+        try:
+            g.spin_until(lambda: False)
+            bus = g.executor.bus
+            runs[intra] = (g.plant.roll_trace(), list(g.plant.valve_trace),
+                           bus.published_direct, bus.published_dds, g.plant.lost)
+        finally:
+            g.close()
+    (roll_b, u_b, direct_b, dds_b, lost_b), (roll_d, u_d, direct_d, dds_d, lost_d) = \
+        runs[True], runs[False]
+    assert len(u_b) == 2000 and lost_b == lost_d == 0
+    assert u_b == u_d and roll_b == roll_d
+    # clock, two heights, state, roll, setpoint, command, applied: 8 a period, none to DDS
+    assert dds_b == 0 and direct_b == 8 * 2000
+    assert direct_d == 0 and dds_d == 8 * 2000
 
 
 def test_controller_switch_at_run_time_is_bumpless() -> None:
@@ -128,11 +152,13 @@ def test_nodes_follow_the_simulated_clock() -> None:
     g = _graph("arc", 1.0)
     try:
         g.spin_until(lambda: g.plant.rig.k >= 1000)
+        k = g.plant.rig.k  # a drain of the in-process bus may stop a few periods further
+        assert 1000 <= k <= 1010
         for name in ("roll_estimator", "setpoint", "controller", "valve_driver"):
             node = g.nodes[name]
             assert node.get_parameter("use_sim_time").value is True
-            # /clock of the latest published period, t_999 = 0.4995 s (or t_1000)
-            assert node.get_clock().now().nanoseconds in (499_500_000, 500_000_000), name
+            # /clock of the latest published period t_k (or t_k-1: its /clock still queued)
+            assert node.get_clock().now().nanoseconds in (500_000 * (k - 1), 500_000 * k), name
     finally:
         g.close()
 

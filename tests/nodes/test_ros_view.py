@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 class FakePublisher:
     def __init__(self, topic: str) -> None:
-        self.topic = topic
+        self.topic = self.topic_name = topic
         self.sent: list[Any] = []
         self.readers = 0
 
@@ -32,9 +32,14 @@ class FakePublisher:
         return self.readers
 
 
+class FakeContext:
+    """Stands in for an rclpy Context: the in-process bus of ros_intra hangs on it."""
+
+
 class FakeNode:
     def __init__(self) -> None:
         self.pubs: dict[str, tuple[FakePublisher, Any]] = {}
+        self.context = FakeContext()
 
     def create_publisher(self, msg_type: Any, topic: str, qos: Any) -> FakePublisher:
         del msg_type

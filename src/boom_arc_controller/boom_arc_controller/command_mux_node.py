@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ValveCommand
+from boom_sensors import ros_intra as intra
 from boom_sensors.ros_params import (
     declare_schema_or_destroy,
     diagnostics_message,
@@ -85,10 +86,10 @@ class CommandMuxNode(Node):
         v = self.values
         self.mux = CommandMux(v["failover_s"])
         self._since_report = 0
-        self._pub = self.create_publisher(ValveCommand, v["output_topic"], PUBLISH_QOS)
+        self._pub = intra.create_publisher(self, ValveCommand, v["output_topic"], PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(ValveCommand, v["primary_topic"], self._on_primary, QOS)
-        self.create_subscription(ValveCommand, v["standby_topic"], self._on_standby, QOS)
+        intra.create_subscription(self, ValveCommand, v["primary_topic"], self._on_primary, QOS)
+        intra.create_subscription(self, ValveCommand, v["standby_topic"], self._on_standby, QOS)
         self.create_service(Trigger, "~/prefer_primary", self._on_prefer_primary)
         self._reported = False
         self.dropped_future = 0

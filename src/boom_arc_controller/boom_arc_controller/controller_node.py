@@ -38,6 +38,7 @@ from rclpy.qos import qos_profile_parameter_events
 from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
+from boom_sensors import ros_intra as intra
 from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
@@ -193,16 +194,18 @@ class ControllerNode(Node):
         self._last_out_ns = -1
         self._count = 0
         self._shadow_u = 0.0
-        self.pub_cmd = self.create_publisher(ValveCommand, "/boom/valve/command", PUBLISH_QOS)
+        self.pub_cmd = intra.create_publisher(self, ValveCommand, "/boom/valve/command",
+                                              PUBLISH_QOS)
         self.pub_status = self.create_publisher(ControllerStatus, "/boom/controller/status",
                                                 PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
-        self.create_subscription(CylinderSetpoint, "/boom/cylinder/setpoint",
+        intra.create_subscription(self, CylinderSetpoint, "/boom/cylinder/setpoint",
                                  lambda m: self._on_input(SETPOINT, m), RELIABLE)
-        self.create_subscription(CylinderState, "/boom/cylinder/state",
+        intra.create_subscription(self, CylinderState, "/boom/cylinder/state",
                                  lambda m: self._on_input(STATE, m), RELIABLE)
-        self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
+        intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
+                                  RELIABLE)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.followed = 0
         """Parameter values copied from follow_node."""
@@ -385,7 +388,10 @@ class ControllerNode(Node):
         self._publish_command(stamp, key, 0.0, request_valve)
 
     def _publish_command(self, stamp: Any, key: int, u: float, enabled: bool) -> None:
-        cmd = self._cmd
+        # a new message each period: one on the in-process bus is shared with its
+        # receivers and must not change after it went out (boom_sensors.ros_intra)
+        cmd = self._cmd = ValveCommand()
+        cmd.header.frame_id = "boom_valve"
         cmd.header.stamp = stamp
         cmd.voltage_v = float(u)
         cmd.saturated = enabled and abs(u) >= self.values["max_voltage_v"]

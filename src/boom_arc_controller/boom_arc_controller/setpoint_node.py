@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
+from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
@@ -106,6 +107,12 @@ RELIABLE = SUBSCRIBE_QOS
 ROLL, STATE = 0, 1
 
 
+def _setpoint_msg() -> CylinderSetpoint:
+    m = CylinderSetpoint()
+    m.header.frame_id = "boom_cylinder"
+    return m
+
+
 class SetpointNode(Node):
     """Thin wrapper around SetpointGenerator and the input guards."""
 
@@ -132,13 +139,13 @@ class SetpointNode(Node):
                                    self.values["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
-        self.create_subscription(RollEstimate, "/boom/roll",
+        intra.create_subscription(self, RollEstimate, "/boom/roll",
                                  lambda m: self._on_input(ROLL, m), RELIABLE)
-        self.create_subscription(CylinderState, "/boom/cylinder/state",
+        intra.create_subscription(self, CylinderState, "/boom/cylinder/state",
                                  lambda m: self._on_input(STATE, m), RELIABLE)
-        self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
-        self._out = CylinderSetpoint()
-        self._out.header.frame_id = "boom_cylinder"
+        intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
+                                  RELIABLE)
+        self._out = _setpoint_msg()
         clock = self.get_clock()
         self._time = JumpWatchedClock(self, self._reset_after_jump)
         now = clock.now().nanoseconds
@@ -283,7 +290,9 @@ class SetpointNode(Node):
                                  -traj.acceleration_m_s2, -traj.jerk_m_s3)
             sp = self.blend.apply(traj)
         lim = self.values["stroke_limit_m"]
-        out = self._out
+        # a new message each period: one on the in-process bus is shared with its
+        # receivers and must not change after it went out (boom_sensors.ros_intra)
+        out = self._out = _setpoint_msg()
         out.header.stamp = roll.header.stamp
         if abs(sp.position_m) <= lim:
             out.position_m = sp.position_m
@@ -317,10 +326,10 @@ class SetpointNode(Node):
                       position_m: float | None = None, filter_ran: bool = False) -> None:
         if not filter_ran:
             self._filter_stale = True  # restart the filter at the next good pair
-        out = self._out
+        held = self._out.position_m
+        out = self._out = _setpoint_msg()  # new each time, as in _on_pair
         out.header.stamp = stamp
-        if position_m is not None:
-            out.position_m = float(position_m)
+        out.position_m = held if position_m is None else float(position_m)
         out.velocity_m_s = out.acceleration_m_s2 = out.jerk_m_s3 = 0.0
         out.valid = False
         self.pub.publish(out)

@@ -41,6 +41,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from std_srvs.srv import SetBool
 
 from boom_msgs.msg import CylinderState, ValveCommand
+from boom_sensors import ros_intra as intra
 from boom_sensors.height_sensor_node import guard_change_state
 from boom_sensors.ros_params import (
     declare_schema_or_destroy,
@@ -134,9 +135,10 @@ class ValveDriverNode(LifecycleNode):
         self._pub = ViewedPublisher(self, ValveCommand, v["applied_topic"], PUBLISH_QOS,
                                     v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(ValveCommand, v["command_topic"], self._on_command, QOS)
-        self.create_subscription(ValveCommand, v["manual_topic"], self._on_manual, QOS)
-        self.create_subscription(CylinderState, v["cylinder_state_topic"], self._on_state, QOS)
+        intra.create_subscription(self, ValveCommand, v["command_topic"], self._on_command, QOS)
+        intra.create_subscription(self, ValveCommand, v["manual_topic"], self._on_manual, QOS)
+        intra.create_subscription(self, CylinderState, v["cylinder_state_topic"], self._on_state,
+                                  QOS)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(SetBool, "~/override", self._on_override)
         # the watchdog's two timers (docs/DRIVERS.md): the deadline, restarted by every command,
@@ -267,7 +269,10 @@ class ValveDriverNode(LifecycleNode):
         ``state_change``: the last word before commands stop (stop, disable); the /view copy
         gets it too, although its stamp is that of the last command.
         """
-        out = self._out  # one message object, refilled (published by value)
+        # a new message each time: one on the in-process bus is shared with its receivers
+        # and must not change after it went out (boom_sensors.ros_intra)
+        out = self._out = ValveCommand()
+        out.header.frame_id = "boom_valve"
         out.header.stamp = stamp
         out.voltage_v = d.voltage_v
         out.saturated = d.saturated

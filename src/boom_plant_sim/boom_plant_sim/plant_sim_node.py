@@ -40,6 +40,7 @@ from sensor_msgs.msg import Range
 
 from boom_arc_controller.numeric import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
+from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
@@ -104,6 +105,25 @@ def time_msg(t_s: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def _range_msg(frame_id: str) -> Range:
+    """A height-sensor message with the constant fields of the simulated laser sensors."""
+    r = Range()
+    r.header.frame_id = frame_id
+    r.radiation_type = Range.INFRARED
+    r.field_of_view = 0.002
+    r.min_range = LASER_MIN_M
+    r.max_range = LASER_MAX_M
+    return r
+
+
+def _state_msg() -> CylinderState:
+    """A cylinder-state message (the simulated sensors measure no velocity: NaN)."""
+    s = CylinderState()
+    s.header.frame_id = "boom_cylinder"
+    s.velocity_m_s = math.nan
+    return s
+
+
 def stamp_of(t: Time) -> int:
     """Nanoseconds of a stamp: the key by which messages of one period are paired."""
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
@@ -135,25 +155,23 @@ class PlantSimNode(Node):
             SCALAR_OPS, self.signals, PlantParams.from_scales(sc.plant_scales), sc.sensors,
             [sc.seed], self.layout,
         )
-        self.pub_clock = self.create_publisher(Clock, "/clock", PUBLISH_QOS)
-        self.pub_left = self.create_publisher(Range, "/boom/height/left", PUBLISH_QOS)
-        self.pub_right = self.create_publisher(Range, "/boom/height/right", PUBLISH_QOS)
+        self.pub_clock = intra.create_publisher(self, Clock, "/clock", PUBLISH_QOS)
+        self.pub_left = intra.create_publisher(self, Range, "/boom/height/left", PUBLISH_QOS)
+        self.pub_right = intra.create_publisher(self, Range, "/boom/height/right", PUBLISH_QOS)
         self.pub_state = ViewedPublisher(self, CylinderState, "/boom/cylinder/state",
                                          PUBLISH_QOS, v["view_rate_hz"])
         self.pub_truth = ViewedPublisher(self, PlantTruth, "/sim/truth", PUBLISH_QOS,
                                          v["view_rate_hz"])
         self.pub_platform = self.create_publisher(PlatformMotion, "/platform/motion", PUBLISH_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
-        self.create_subscription(ValveCommand, "/boom/valve/applied", self._on_applied, RELIABLE)
-        self._msgs = (Clock(), Range(), Range(), CylinderState(), PlantTruth())
-        for r, frame in ((self._msgs[1], "boom_height_left"), (self._msgs[2], "boom_height_right")):
-            r.header.frame_id = frame
-            r.radiation_type = Range.INFRARED
-            r.field_of_view = 0.002
-            r.min_range = LASER_MIN_M
-            r.max_range = LASER_MAX_M
-        self._msgs[3].header.frame_id = "boom_cylinder"
-        self._msgs[3].velocity_m_s = math.nan
+        intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
+                                  RELIABLE)
+        # the messages of the current period (the start-up handshake sends them again); new
+        # ones every period: a message on the in-process bus is shared with its receivers
+        # and must not change after it went out (boom_sensors.ros_intra)
+        self._msgs: tuple[Clock, Range, Range, CylinderState] = (
+            Clock(), _range_msg("boom_height_left"), _range_msg("boom_height_right"),
+            _state_msg())
         self.u_hold = 0.0
         self.u_latest = 0.0
         self.lost = 0
@@ -198,7 +216,9 @@ class PlantSimNode(Node):
         t = m.k * self.dt
         stamp = self._stamp = time_msg(t)
         self._stamp_ns = stamp_of(stamp)
-        clock, left, right, state, _truth = self._msgs
+        clock, left, right, state = self._msgs = (
+            Clock(), _range_msg("boom_height_left"), _range_msg("boom_height_right"),
+            _state_msg())
         clock.clock = stamp
         self.pub_clock.publish(clock)
         left.header.stamp = stamp
@@ -233,7 +253,7 @@ class PlantSimNode(Node):
 
     def _republish(self) -> None:
         """Send period k's sample again, unchanged (start-up handshake)."""
-        clock, left, right, state, _ = self._msgs
+        clock, left, right, state = self._msgs
         self.pub_clock.publish(clock)
         m = self._current
         if m is None or m.left_sent:
@@ -273,7 +293,7 @@ class PlantSimNode(Node):
                 and self.pub_truth.get_subscription_count() > 0)
         view = self.pub_truth.view_due(self._stamp_ns)
         if full or view:
-            tr = self._msgs[4]
+            tr = PlantTruth()
             tr.header.stamp = self._stamp  # m is the current sample: its stamp
             tr.step = m.k
             tr.roll_to_target_rad = m.roll_to_target_rad

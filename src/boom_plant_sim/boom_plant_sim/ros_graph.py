@@ -9,7 +9,9 @@ ros2 launch is not installable from PyPI, so this is the bring-up command:
 
 Nodes: roll_estimator (boom_sensors), setpoint, controller, valve_driver (boom_arc_controller),
 plant_sim (boom_plant_sim); each gets ``--params-file config/<node>.yaml``. By default all five
-run in this process on one rclpy EventsExecutor; ``--processes`` starts each as its own process
+run in this process on one rclpy EventsExecutor, and the messages between them go by function
+call where only they read a topic (boom_sensors.ros_intra, docs/GRAPH.md; ``--no-intra-process``
+sends everything through DDS); ``--processes`` starts each as its own process
 (the console scripts ros2 run would start), stops them all on Ctrl-C and exits non-zero if a
 node dies. The graph runs on its own ROS domain (``--domain-id``, default 77) so that it does
 not meet other graphs on the machine. ``--record BAG`` adds the recorder (boom_tools) with
@@ -119,20 +121,27 @@ class Graph:
             ``config_dir/recorder.yaml``), or None for no recorder.
         standby: Add the hot-standby controller and the command mux (`standby_setup`);
             ``overrides`` may then name ``controller_standby`` and ``command_mux`` too.
+        intra_process: Deliver messages between the nodes by function call where only they
+            read a topic (`boom_sensors.ros_intra`; docs/GRAPH.md); False: everything via DDS.
     """
 
     def __init__(self, config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None,
                  domain_id: int = 77, recorder: dict[str, Any] | None = None,
-                 standby: bool = False) -> None:
+                 standby: bool = False, intra_process: bool = True) -> None:
         import importlib
 
-        from rclpy.experimental import EventsExecutor
         from rclpy.parameter import Parameter
+
+        from boom_sensors.ros_intra import BusExecutor
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.nodes: dict[str, Any] = {}
         self.recorder: Any = None
+        # the executor first, each node added as it is made: the plant publishes its first
+        # sample while it is constructed, and the other nodes must already take it from
+        # the executor (by function call on the in-process bus)
+        self.executor: Any = BusExecutor(context=self.context, intra_process=intra_process)
         try:
             if recorder is not None:
                 from boom_tools.recorder_node import RecorderNode
@@ -141,6 +150,7 @@ class Graph:
                     context=self.context,
                     cli_args=["--ros-args", "--params-file", str(config_dir / "recorder.yaml")],
                     parameter_overrides=[Parameter(k, value=v) for k, v in recorder.items()])
+                self.executor.add_node(self.recorder)
             remaps: dict[str, list[str]] = {}
             values = dict(overrides or {})
             if standby:
@@ -154,11 +164,7 @@ class Graph:
                     args += ["--params-file", str(config_dir / f"{name}.yaml")]
                 self.nodes[name] = node_cls(
                     context=self.context, cli_args=args, parameter_overrides=params)
-            self.executor = EventsExecutor(context=self.context)
-            for n in self.nodes.values():
-                self.executor.add_node(n)
-            if self.recorder is not None:
-                self.executor.add_node(self.recorder)
+                self.executor.add_node(self.nodes[name])
         except BaseException:
             self.close()
             raise
@@ -199,6 +205,8 @@ class Graph:
             n.destroy_node()
         if getattr(self, "recorder", None) is not None:
             self.recorder.destroy_node()
+        if getattr(self, "executor", None) is not None:
+            self.executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown(context=self.context)
 
 
@@ -216,7 +224,7 @@ def run_in_process(
     domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
     progress: bool = False, extra_params: dict[str, dict[str, Any]] | None = None,
     max_wall_s: float | None = None, record: dict[str, Any] | None = None,
-    standby: bool = False,
+    standby: bool = False, intra_process: bool = True,
 ) -> dict[str, Any]:
     """All nodes in this process on one EventsExecutor; returns the plant's metrics.
 
@@ -228,7 +236,7 @@ def run_in_process(
                                       "plant_sim": _plant_overrides(scenario, duration_s,
                                                                     metrics_out, mode)},
                                      extra_params), domain_id, recorder=record,
-                  standby=standby)
+                  standby=standby, intra_process=intra_process)
     try:
         plant = graph.plant
         last = start = time.perf_counter()
@@ -365,6 +373,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.add_argument("--standby", action="store_true",
                        help="add a hot-standby controller and the command_mux "
                             "(config/command_mux.yaml; docs/SAFETY.md)")
+        p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                       help="one process: send every message through DDS, also between the "
+                            "nodes of the process (default: by function call where only "
+                            "they read it; docs/GRAPH.md)")
     args = ap.parse_args(argv)
     controllers = CONTROLLER_NAMES if args.command == "compare" else (args.controller,)
     config_dir = Path(args.config_dir)
@@ -391,7 +403,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 m = run_in_process(args.scenario, c, config_dir, args.duration_s,
                                    args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
-                                   record=record, standby=args.standby)
+                                   record=record, standby=args.standby,
+                                   intra_process=args.intra_process)
             m["controller"] = c
             rows.append(m)
     except KeyboardInterrupt:

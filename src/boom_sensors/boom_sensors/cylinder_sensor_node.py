@@ -79,9 +79,6 @@ class CylinderSensorNode(PolledSensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("cylinder_sensor", SCHEMA, **kwargs)
-        self._msg = CylinderState()
-        self._msg.header.frame_id = self.values["frame_id"]
-        self._msg.velocity_m_s = math.nan
         self._pub = ViewedPublisher(self, CylinderState, self.values["topic"], PUBLISH_QOS,
                                     self.values["view_rate_hz"])
 
@@ -101,8 +98,10 @@ class CylinderSensorNode(PolledSensorNode):
         r = self.backend.read()
         if r is None:
             return False
-        m = self._msg
+        m = CylinderState()  # a new one each time: a published message must not change
         m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = self.values["frame_id"]
+        m.velocity_m_s = math.nan
         m.position_m = r.position_m
         m.pressure_a_pa = r.pressure_a_pa
         m.pressure_b_pa = r.pressure_b_pa

@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import Range
 
+from boom_sensors import ros_intra as intra
 from boom_sensors.ros_params import (
     declare_schema_or_destroy,
     diagnostics_message,
@@ -240,17 +241,9 @@ class HeightSensorNode(PolledSensorNode):
     """
 
     def __init__(self, **kwargs: Any) -> None:
-        self._msg = Range()
         super().__init__("height_sensor", SCHEMA, **kwargs)
         v = self.values
-        m = self._msg
-        m.header.frame_id = v["frame_id"]
-        m.radiation_type = Range.INFRARED if v["radiation_type"] == "infrared" else \
-            Range.ULTRASOUND
-        m.field_of_view = v["field_of_view_rad"]
-        m.min_range = v["min_range_m"]
-        m.max_range = v["max_range_m"]
-        self._pub = self.create_publisher(Range, v["topic"], PUBLISH_QOS)
+        self._pub = intra.create_publisher(self, Range, v["topic"], PUBLISH_QOS)
 
     def _open(self) -> Any:
         v = self.values
@@ -268,9 +261,16 @@ class HeightSensorNode(PolledSensorNode):
         if d is None:
             return False
         v = self.values
-        self._msg.header.stamp = self.get_clock().now().to_msg()
-        self._msg.range = range_value(d, v["min_range_m"], v["max_range_m"])
-        self._pub.publish(self._msg)
+        m = Range()  # a new one each time: a published message must not change afterwards
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = v["frame_id"]
+        m.radiation_type = Range.INFRARED if v["radiation_type"] == "infrared" else \
+            Range.ULTRASOUND
+        m.field_of_view = v["field_of_view_rad"]
+        m.min_range = v["min_range_m"]
+        m.max_range = v["max_range_m"]
+        m.range = range_value(d, v["min_range_m"], v["max_range_m"])
+        self._pub.publish(m)
         return True
 
 

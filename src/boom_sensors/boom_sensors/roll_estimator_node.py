@@ -36,6 +36,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
+from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import declare_schema_or_destroy, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
@@ -218,7 +219,8 @@ class RollEstimatorNode(Node):
                                     v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for i, n in enumerate(self.names):
-            self.create_subscription(Range, v["sensor_topic_prefix"] + n, self._receiver(i), QOS)
+            intra.create_subscription(self, Range, v["sensor_topic_prefix"] + n, self._receiver(i),
+                                      QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(v["pairing_timeout_s"] / 4.0, self.pairer.check_timeout, clock=steady)
 

@@ -19,6 +19,7 @@ from typing import Any
 
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
+from . import ros_intra as intra
 from .decimation import VIEW_SUFFIX, GridDecimator, period_ns_of
 from .stamp_pairing import stamp_ns
 
@@ -46,7 +47,7 @@ class ViewedPublisher:
 
     def __init__(self, node: Any, msg_type: Any, topic: str, qos: QoSProfile,
                  view_rate_hz: float) -> None:
-        self.full = node.create_publisher(msg_type, topic, qos)
+        self.full = intra.create_publisher(node, msg_type, topic, qos)
         self.view = node.create_publisher(msg_type, topic + VIEW_SUFFIX, VIEW_QOS)
         self._grid = GridDecimator(period_ns_of(view_rate_hz))
         self.view_sent = 0
