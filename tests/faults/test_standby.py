@@ -147,8 +147,17 @@ def _gain_change_run(follow: bool) -> tuple[Any, Any, dict[int, float], dict[int
     probe.create_subscription(ValveCommand, "/boom/valve/command_standby", keep(standby), QOS)
     graph.executor.add_node(probe)
     try:
-        graph.spin_until(lambda: graph.plant.rig.k >= 1000)
-        (ok,) = graph.nodes["controller"].set_parameters([Parameter("arc.k1", value=80.0)])
+        primary_node, standby_node = graph.nodes["controller"], graph.nodes["controller_standby"]
+
+        def at_a_period_boundary() -> bool:
+            # both controllers have computed the same periods: with the in-process bus a spin
+            # may end between their two computations of one period, and a gain set there
+            # would take effect a period apart on the two
+            last = primary_node._last_out_ns
+            return bool(graph.plant.rig.k >= 1000 and last == standby_node._last_out_ns)
+
+        graph.spin_until(at_a_period_boundary)
+        (ok,) = primary_node.set_parameters([Parameter("arc.k1", value=80.0)])
         assert ok.successful
         graph.spin_until(lambda: False)
         for _ in range(20):  # the last messages in flight

@@ -232,3 +232,103 @@ def test_clock_goes_directly_to_the_sim_time_nodes(ctx: Context) -> None:
 def test_budget_must_be_positive(ctx: Context) -> None:
     with pytest.raises(ValueError, match="budget 0 must be >= 1"):
         intra.BusExecutor(context=ctx, budget=0)
+
+
+def test_a_reader_whose_history_dropped_dds_messages_does_not_pin_the_topic(
+    graph: _Graph,
+) -> None:
+    """Keep-last 10: of 25 messages sent through DDS a local reader gets the newest 10; the
+    rest can never be taken, so they must not keep the topic on DDS."""
+    probe = graph.a.create_subscription(ValveCommand, TOPIC, lambda m: None, SUBSCRIBE_QOS)
+    for i in range(25):
+        graph.pub.publish(_cmd(i))
+    _spin(graph.ex, lambda: len(graph.got["b"]) >= 10 and len(graph.got["c"]) >= 10)
+    graph.a.destroy_subscription(probe)
+    _spin(graph.ex, lambda: graph.pub.get_subscription_count() == 2)  # DDS unmatches later
+    graph.pub.publish(_cmd(25))
+    assert graph.bus.published_direct == 1
+    _spin(graph.ex, lambda: len(graph.got["b"]) == 11)
+    assert [m.voltage_v for m in graph.got["b"]] == [float(i) for i in range(15, 26)]
+
+
+def test_a_local_reader_dds_does_not_match_is_not_counted(graph: _Graph) -> None:
+    """A transient-local reader does not match a volatile writer: with it and a foreign
+    reader the counts would be equal, but the foreign reader must still get everything."""
+    from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+
+    late = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+    intra.create_subscription(graph.c, ValveCommand, TOPIC, lambda m: None, late)
+    probe_got: list[Any] = []
+    graph.a.create_subscription(ValveCommand, TOPIC, probe_got.append, SUBSCRIBE_QOS)
+    graph.pub.publish(_cmd(1))
+    _spin(graph.ex, lambda: bool(probe_got) and len(graph.got["b"]) == 1)
+    assert (graph.bus.published_direct, graph.bus.published_dds) == (0, 1)
+
+
+def test_a_message_through_dds_is_not_overtaken_by_a_later_direct_one(graph: _Graph) -> None:
+    """b forwards each message on /x (a foreign reader listens: DDS) and then on /y (direct);
+    c reads both and must see each x before its y, as with DDS alone."""
+    pub_x = intra.create_publisher(graph.b, ValveCommand, "/x", PUBLISH_QOS)
+    pub_y = intra.create_publisher(graph.b, ValveCommand, "/y", PUBLISH_QOS)
+    order: list[tuple[str, float]] = []
+    intra.create_subscription(graph.c, ValveCommand, "/x",
+                              lambda m: order.append(("x", m.voltage_v)), SUBSCRIBE_QOS)
+    intra.create_subscription(graph.c, ValveCommand, "/y",
+                              lambda m: order.append(("y", m.voltage_v)), SUBSCRIBE_QOS)
+    graph.a.create_subscription(ValveCommand, "/x", lambda m: None, SUBSCRIBE_QOS)  # foreign
+
+    def forward(m: Any) -> None:
+        pub_x.publish(m)
+        pub_y.publish(m)
+
+    intra.create_subscription(graph.b, ValveCommand, TOPIC, forward, SUBSCRIBE_QOS)
+    graph.ex.spin_once(timeout_sec=0.01)  # the new entities join the executor
+    for i in range(3):
+        graph.pub.publish(_cmd(i))
+    _spin(graph.ex, lambda: len(order) == 6)
+    for i in range(3):
+        assert order.index(("x", float(i))) < order.index(("y", float(i))), order
+    assert graph.bus.published_direct >= 3  # the y copies (and the forwards) went direct
+
+
+def test_one_bus_executor_per_context(graph: _Graph, ctx: Context) -> None:
+    with pytest.raises(RuntimeError, match="drained by another BusExecutor"):
+        intra.BusExecutor(context=ctx)
+    other = intra.BusExecutor(context=ctx, intra_process=False)  # a plain one is fine
+    other.shutdown(timeout_sec=1.0)
+    graph.pub.publish(_cmd(1))  # and left the bus alone
+    _spin(graph.ex, lambda: len(graph.got["b"]) == 1)
+    assert graph.bus.published_direct == 1
+
+
+def test_a_sim_time_node_destroyed_without_remove_node_leaves_the_clock_readers(
+    ctx: Context,
+) -> None:
+    plant = rclpy.create_node("plant", context=ctx)
+    sims = [rclpy.create_node(f"sim{i}", context=ctx,
+                              parameter_overrides=[Parameter("use_sim_time", value=True)])
+            for i in range(2)]
+    pub = intra.create_publisher(plant, Clock, "/clock", PUBLISH_QOS)
+    ex = intra.BusExecutor(context=ctx)
+    try:
+        for n in (plant, *sims):
+            ex.add_node(n)
+        sims[1].destroy_node()
+        pub.publish(Clock(clock=Time(sec=2)))
+        _spin(ex, lambda: sims[0].get_clock().now().nanoseconds == 2_000_000_000)
+        assert ex.bus.published_direct == 1 and ex.get_nodes() == [plant, sims[0]]
+    finally:
+        plant.destroy_node()
+        sims[0].destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+
+
+def test_lossy_fields_are_the_top_level_float32_ones() -> None:
+    from sensor_msgs.msg import Imu
+
+    from boom_msgs.msg import RollEstimate
+
+    assert intra._lossy_fields(Range) == ("field_of_view", "min_range", "max_range", "range",
+                                          "variance")
+    assert intra._lossy_fields(RollEstimate) == () and intra._lossy_fields(Imu) == ()
+    assert intra._float32(0.1) != 0.1 and intra._float32(1e39) == float("inf")
