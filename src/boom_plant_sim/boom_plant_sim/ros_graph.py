@@ -133,7 +133,12 @@ class Graph:
         from rclpy.parameter import Parameter
 
         from boom_sensors.ros_intra import BusExecutor
+        from boom_sensors.ros_params import reduce_timer_slack
 
+        # as every node's own main does: the 50 us default slack lengthens each short wait of
+        # the executor (and of the DDS threads started below, which inherit it); measured
+        # here, real time at 2 kHz in one process: tick lateness p50 166 -> 106 us
+        reduce_timer_slack()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.nodes: dict[str, Any] = {}
