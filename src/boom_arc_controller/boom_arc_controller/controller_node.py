@@ -201,9 +201,9 @@ class ControllerNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         intra.create_subscription(self, CylinderSetpoint, "/boom/cylinder/setpoint",
-                                 lambda m: self._on_input(SETPOINT, m), RELIABLE)
+                                  lambda m: self._on_input(SETPOINT, m), RELIABLE)
         intra.create_subscription(self, CylinderState, "/boom/cylinder/state",
-                                 lambda m: self._on_input(STATE, m), RELIABLE)
+                                  lambda m: self._on_input(STATE, m), RELIABLE)
         intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
                                   RELIABLE)
         self.create_service(Trigger, "~/reset", self._on_reset)

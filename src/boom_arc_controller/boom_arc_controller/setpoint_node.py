@@ -140,9 +140,9 @@ class SetpointNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         intra.create_subscription(self, RollEstimate, "/boom/roll",
-                                 lambda m: self._on_input(ROLL, m), RELIABLE)
+                                  lambda m: self._on_input(ROLL, m), RELIABLE)
         intra.create_subscription(self, CylinderState, "/boom/cylinder/state",
-                                 lambda m: self._on_input(STATE, m), RELIABLE)
+                                  lambda m: self._on_input(STATE, m), RELIABLE)
         intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
                                   RELIABLE)
         self._out = _setpoint_msg()

@@ -166,8 +166,7 @@ class IntraProcessBus:
         self.version = 0  # bumped by every change of the registry or of the nodes
         self._clock_targets: list[_ClockTarget] = []
         self.queue: deque[tuple[Any, Any]] = deque()
-        self.nodes: list[Any] = []  # the nodes of the draining executor
-        self._node_ids: set[int] = set()
+        self._node_ids: set[int] = set()  # the nodes of the draining executor
         self.active = False  # a BusExecutor drains this bus
         self.wake_pending = False  # a wake-up is on its way: the drain runs when it arrives
         self.dds_to_local = False  # a drain sent a message to local readers through DDS
@@ -193,9 +192,8 @@ class IntraProcessBus:
 
     def set_nodes(self, nodes: list[Any]) -> None:
         """The nodes of the draining executor (only their subscriptions count as local)."""
-        self.nodes = list(nodes)
-        self._node_ids = {id(n) for n in self.nodes}
-        self._clock_targets = [_ClockTarget(n) for n in self.nodes]
+        self._node_ids = {id(n) for n in nodes}
+        self._clock_targets = [_ClockTarget(n) for n in nodes]
         self.version += 1
 
     def readers(self, topic: str, msg_type: Any, pub_qos: QoSProfile) -> list[_Entry]:
