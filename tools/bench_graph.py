@@ -11,9 +11,14 @@
    deadlines (periods without a tick), at 2 kHz with the second core idle and with it busy,
    and at 1 kHz; with all nodes in one process (one executor thread, so one core does all
    the work and the second is idle; with and without the bus) and with one process per node.
-   Resident memory of each node process.
+   Resident memory of each node process. Also the command deadline: ticks at which the
+   chain had not yet answered the previous sample (``late_commands``).
+4. Beside them, in the same run and under the same load, what the machine gives a loop that
+   does no work (tools/bench_floor.py): a ring of five processes passing one message (the
+   ceiling of case 2), a loop that only sleeps to each period boundary and a bare rclpy timer
+   (the floor of case 3), ``--floor-s`` long each.
 
-``--only one-process`` skips the per-node-process cases.
+``--only one-process`` skips the per-node-process cases (and the ring).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from bench_floor import floor_line, ring_floor, sleep_floor, timer_floor
 from boom_plant_sim.ros_graph import run_in_process, run_in_processes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,6 +55,8 @@ def main() -> None:
     ap.add_argument("--realtime-s", type=float, default=60.0)
     ap.add_argument("--skip-lockstep", action="store_true")
     ap.add_argument("--only", choices=("all", "one-process"), default="all")
+    ap.add_argument("--floor-s", type=float, default=20.0,
+                    help="duration of each floor measurement (default 20 s)")
     args = ap.parse_args()
     one: tuple[tuple[str, Callable[..., dict[str, Any]]], ...] = (
         ("one process, in-process bus", run_in_process),
@@ -64,6 +72,11 @@ def main() -> None:
                 rates[label].append(m["cycles_per_s"])
         for label, runner in per_node:
             rates[label] = []
+            ring = [ring_floor(5, args.floor_s, next(_dom))["laps_per_s"]
+                    for _ in range(args.repeats)]
+            print(f"floor: one message round a ring of 5 processes: median "
+                  f"{statistics.median(ring):.0f} laps/s "
+                  f"(runs: {', '.join(f'{x:.0f}' for x in ring)})", flush=True)
             for _ in range(args.repeats):
                 m = runner(TC1, "arc", CONFIG, duration_s=args.lockstep_s, domain_id=next(_dom))
                 rates[label].append(m["cycles_per_s"])
@@ -79,6 +92,16 @@ def main() -> None:
     cases = (("2 kHz, second core idle", 0.0005, False),
              ("2 kHz, second core busy", 0.0005, True),
              ("1 kHz, second core idle", 0.001, False))
+    for label, period, busy in cases:  # the floors first, under the same load
+        hog = _busy() if busy else None
+        try:
+            print(floor_line(f"floor: sleep loop, {label}", sleep_floor(period, args.floor_s)))
+            print(floor_line(f"floor: bare rclpy timer, {label}",
+                              timer_floor(period, args.floor_s, next(_dom))), flush=True)
+        finally:
+            if hog is not None:
+                hog.kill()
+                hog.wait()
     for where, runner in one + per_node:
         for label, period, busy in cases:
             hog = _busy() if busy else None
@@ -97,6 +120,7 @@ def main() -> None:
                   f"p99 {m['tick_lateness_p99_us']:.0f} us, "
                   f"max {m['tick_lateness_max_us']:.0f} us; "
                   f"missed deadlines {m['missed_deadlines']} ({100 * m['missed_fraction']:.3f} %); "
+                  f"late commands {100 * m['late_command_fraction']:.3f} %; "
                   f"M_e {m['Me_deg']:.4f} deg", flush=True)
 
 

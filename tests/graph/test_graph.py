@@ -188,7 +188,27 @@ def test_realtime_mode_runs_on_the_wall_clock() -> None:
     assert m["mode"] == "realtime"
     assert m["periods"] == 400
     assert "tick_lateness_p99_us" in m and m["missed_deadlines"] >= 0
+    assert 0 <= m["late_commands"] <= m["periods"]
+    assert 0.0 <= m["late_command_fraction"] <= 1.0
     assert np.isfinite(m["Me_deg"])
+
+
+def test_realtime_mode_counts_a_tick_that_came_before_the_command() -> None:
+    # the plant's ticks by hand (its wall-clock timer cancelled): deterministic
+    g = Graph(CONFIG, {"controller": {"controller": "pi"},
+                       "plant_sim": {"scenario": str(TC1), "duration_s": 1.0,
+                                     "mode": "realtime"}}, domain_id=next(_domains))
+    try:
+        plant = g.plant
+        plant._rt_timer.cancel()
+        plant._on_realtime_tick()  # sample 0 out
+        plant._on_realtime_tick()  # sample 1 out before the chain ran: sample 0 unanswered
+        assert plant.late_commands == 1
+        g.spin_until(lambda: plant._applied_ns == plant._stamp_ns, max_spins=1000)
+        plant._on_realtime_tick()  # sample 1 answered in time
+        assert plant.late_commands == 1
+    finally:
+        g.close()
 
 
 def test_switch_to_passive_and_gain_change_alone_are_bumpless() -> None:

@@ -185,6 +185,10 @@ class PlantSimNode(Node):
         """Realtime mode: lateness of each timer tick after its period boundary (s)."""
         self._tick0: float | None = None
         self.missed_ticks = 0
+        self.late_commands = 0
+        """Realtime mode: ticks at which no command for the previous sample had come (the
+        plant held an older one for another period)."""
+        self._applied_ns = -1  # stamp of the latest command received (its sample's)
         self._loop_start: float | None = None
         """Voltage applied in each period so far (the run's valve record)."""
         self._stroke_max = 0.0
@@ -314,9 +318,10 @@ class PlantSimNode(Node):
         self.received += 1
         u = float(msg.voltage_v) if math.isfinite(msg.voltage_v) else 0.0
         self.u_latest = u
+        self._applied_ns = stamp_of(msg.header.stamp)
         if self.values["mode"] != "lockstep" or self.finished or self._current is None:
             return
-        if stamp_of(msg.header.stamp) != self._stamp_ns:
+        if self._applied_ns != self._stamp_ns:
             return  # a late command for a period already declared lost
         self._finish_period(u)
 
@@ -356,6 +361,8 @@ class PlantSimNode(Node):
             self.tick_lateness_s.append(now - due)
             self.missed_ticks += max(round((due - self._tick0) / self.dt) - 1, 0)
         self._tick0 = due
+        if self._stamp_ns >= 0 and self._applied_ns != self._stamp_ns:
+            self.late_commands += 1  # the chain has not answered the last sample yet
         self._publish_sample()
         self._finish_period(self.u_latest)
 
@@ -378,6 +385,8 @@ class PlantSimNode(Node):
                 "tick_lateness_max_us": float(late.max() * 1e6),
                 "missed_deadlines": self.missed_ticks,
                 "missed_fraction": self.missed_ticks / (late.size + self.missed_ticks),
+                "late_commands": self.late_commands,
+                "late_command_fraction": self.late_commands / late.size,
             }
         return {
             **timing,

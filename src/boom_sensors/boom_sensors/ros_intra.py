@@ -36,14 +36,15 @@ When they are delivered:
 - Never nested: a publication queues (subscription, message) pairs in FIFO order, and a
   callback never runs inside another node's callback. A queued delivery to a subscription
   destroyed or a node removed meanwhile is dropped.
-- The drain is itself an executor event. With deliveries queued, ``spin_once`` sends one
-  wake-up message on a hidden topic and the drain runs in its callback, so what the executor
-  had queued before (a parameter set made between two spins, what the last drain sent through
-  DDS to a recorder or a probe, a timer) is handled first, as with DDS. A callback that sends
-  to local readers through DDS ends the drain, so what is published directly after it waits
-  behind that message. A parameter set on a node of the executor supersedes a wake-up already
-  on its way with one queued behind the set's ``/parameter_events`` message, so the other
-  nodes (a hot standby following the primary) see the set before the next delivery.
+- The drain is itself an executor event. With deliveries queued, ``spin_once`` posts one
+  wake-up, an EventsExecutor task (``create_task``), and the drain runs in it, so what the
+  executor had queued before (a parameter set made between two spins, what the last drain
+  sent through DDS to a recorder or a probe, a timer) is handled first, as with DDS. A
+  callback that sends to local readers through DDS ends the drain, so what is published
+  directly after it waits behind that message. A parameter set on a node of the executor
+  supersedes a wake-up already on its way with one queued behind the set's
+  ``/parameter_events`` message, so the other nodes (a hot standby following the primary) see
+  the set before the next delivery.
 - A drain delivers at most `DRAIN_BUDGET` messages (lockstep never empties the queue: the
   plant steps on the applied command and publishes the next period); the rest waits for the
   next wake-up. The budget is a count, so lockstep stays deterministic.
@@ -68,28 +69,22 @@ runs (``boom_graph run --no-intra-process``).
 from __future__ import annotations
 
 import importlib
-import itertools
 import math
-import os
 import struct
 import weakref
 from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import (
     QoSCompatibility,
-    QoSDurabilityPolicy,
     QoSHistoryPolicy,
     QoSProfile,
-    QoSReliabilityPolicy,
     qos_check_compatible,
 )
 from rclpy.time import Time
 from rosidl_parser.definition import AbstractNestedType, BasicType, NamespacedType
-from std_msgs.msg import UInt64
 
 __all__ = ["DRAIN_BUDGET", "BusExecutor", "IntraProcessBus", "IntraPublisher", "bus_for",
            "create_publisher", "create_subscription"]
@@ -100,10 +95,6 @@ of the one-process graph (15 deliveries each, 22 with the standby), so a timer, 
 call or a parameter set waits at most about that long."""
 
 CLOCK_TOPIC = "/clock"
-_WAKE_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE,
-                       history=QoSHistoryPolicy.KEEP_LAST, depth=16,
-                       durability=QoSDurabilityPolicy.VOLATILE)
-_wake_ids = itertools.count()
 _F32 = struct.Struct("<f")
 _NOT_DIRECT = None  # marks a type the bus never delivers directly
 _BUSES: weakref.WeakKeyDictionary[Any, IntraProcessBus] = weakref.WeakKeyDictionary()
@@ -158,7 +149,7 @@ class IntraProcessBus:
     Counters, for tests and benchmarks: ``published_direct`` (publications delivered by
     function call), ``published_dds`` (publications of bus publishers that went to DDS),
     ``delivered`` (callbacks called directly), ``dropped`` (queued deliveries to a
-    subscription destroyed or a node removed meanwhile), ``wakes`` (wake-up messages sent).
+    subscription destroyed or a node removed meanwhile), ``wakes`` (wake-up tasks posted).
     """
 
     def __init__(self) -> None:
@@ -405,20 +396,7 @@ class BusExecutor:
         self._budget = budget
         self._nodes: list[Any] = []
         self._owner = intra_process  # this executor drains the bus (only then it is told)
-        self._wake_node: Any = None
-        self._wake_pub: Any = None
         if intra_process:
-            # A hidden node and topic (leading underscore): one wake-up message makes the
-            # executor return to the drain after the events queued in front of it.
-            self._wake_node = rclpy.create_node(
-                f"_intra_process_bus_{os.getpid()}_{next(_wake_ids)}", context=context,
-                start_parameter_services=False, enable_rosout=False)
-            topic = f"/_intra_process_bus/{self._wake_node.get_name()}"
-            self._wake_pub = self._wake_node.create_publisher(UInt64, topic, _WAKE_QOS)
-            self._wake_node.create_subscription(UInt64, topic, self._on_wake, _WAKE_QOS)
-            if self._wake_pub.get_subscription_count() != 1:  # one participant: matched at once
-                raise RuntimeError(f"BusExecutor: the wake-up topic {topic} did not match")
-            self._ex.add_node(self._wake_node)
             self._bus.active = True
         self._wake_id = 0  # the wake-up the drain waits for; older ones are stale
 
@@ -473,12 +451,12 @@ class BusExecutor:
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """One executor event, waiting up to ``timeout_sec``; the bus drains in one of them.
 
-        With deliveries queued, a wake-up message goes out first, and the drain runs when the
+        With deliveries queued, a wake-up task is posted first, and the drain runs when the
         executor reaches it: after the events queued before it (a parameter set made between
         two spins, what the last drain sent through DDS to a recorder or a probe, a timer).
         """
         bus = self._bus
-        if bus.queue and not bus.wake_pending and self._wake_pub is not None:
+        if bus.queue and not bus.wake_pending and self._owner:
             self._send_wake()
         self._ex.spin_once(timeout_sec=timeout_sec)
 
@@ -487,11 +465,12 @@ class BusExecutor:
         bus.wake_pending = True
         bus.wakes += 1
         self._wake_id += 1
-        self._wake_pub.publish(UInt64(data=self._wake_id))
+        # an executor task: queued behind the events already in the EventsExecutor's queue
+        self._ex.create_task(self._on_wake, self._wake_id)
 
-    def _on_wake(self, msg: Any) -> None:
+    def _on_wake(self, wake_id: int) -> None:
         """The wake-up came round: drain (a top-level executor callback, never nested)."""
-        if msg.data != self._wake_id:
+        if wake_id != self._wake_id:
             return  # superseded by a later one (a parameter set)
         bus = self._bus
         bus.wake_pending = False
@@ -503,13 +482,10 @@ class BusExecutor:
 
     def shutdown(self, timeout_sec: float | None = None) -> bool:
         """Stop delivering (the queue is dropped: the nodes are going) and shut down."""
-        if self._owner and self._wake_node is not None:
+        if self._owner and self._bus.active:
             self._bus.active = False
             self._bus.wake_pending = False
             self._bus.queue.clear()
             self._bus.set_nodes([])
-            self._ex.remove_node(self._wake_node)
-            self._wake_node.destroy_node()
-            self._wake_node = None
         self._nodes = []
         return bool(self._ex.shutdown(timeout_sec=timeout_sec))

@@ -1,0 +1,241 @@
+"""What this machine gives any loop, measured beside the graph (issue 3). Not a test: numbers.
+
+    .venv/bin/python tools/bench_floor.py [--duration-s 10] [--ring-size 5]
+
+The speed targets of issue 3 are only meaningful against what the machine, DDS and rclpy give
+a loop that does no work. Three floors, each with the metrics of the graph's own benchmark
+(tools/bench_graph.py, which calls these functions in the same run):
+
+- ``sleep_floor``: a loop that only sleeps to each period boundary (``clock_nanosleep`` with an
+  absolute deadline through ctypes, 1 ns timer slack) and reads the clock. Its lateness and
+  missed periods are the kernel's and the virtual machine's, not Python's or ROS's: no
+  real-time loop in any language does better here.
+- ``timer_floor``: one rclpy timer with an empty callback on the EventsExecutor, spun as the
+  graph is (``spin_once`` in a loop). Lateness as the plant measures it (its due time from
+  rcl's schedule); the missed periods are those rcl skipped.
+- ``ring_floor``: ``n`` processes, each one node on an EventsExecutor, that pass one
+  ``std_msgs/UInt64`` round a ring over DDS (reliable, keep-last 10), each forwarding at once.
+  Laps per second is the ceiling of a lockstep graph whose period crosses ``n`` processes in
+  sequence, as the one-process-per-node graph does (plant, roll estimator, setpoint,
+  controller, valve driver: five).
+
+Lateness is measured after each period boundary; a tick later than one period counts the
+periods it skipped as missed, and its lateness is taken after the last boundary passed, as in
+``boom_plant_sim.plant_sim_node``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import ctypes.util
+import json
+import os
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+CLOCK_MONOTONIC = 1
+TIMER_ABSTIME = 1
+_RING_QOS_DEPTH = 10
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+def _stats(late_s: list[float], missed: int) -> dict[str, Any]:
+    late = np.asarray(late_s)
+    return {"lateness_p50_us": float(np.percentile(late, 50) * 1e6),
+            "lateness_p99_us": float(np.percentile(late, 99) * 1e6),
+            "lateness_max_us": float(late.max() * 1e6),
+            "missed": missed, "missed_fraction": missed / (late.size + missed)}
+
+
+def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
+    """Sleep to each period boundary for ``duration_s``; lateness and missed periods."""
+    from boom_sensors.ros_params import reduce_timer_slack
+
+    if period_s <= 0.0 or duration_s < 10 * period_s:
+        raise ValueError(f"sleep_floor: period_s {period_s} must be > 0 and duration_s "
+                         f"{duration_s} at least 10 periods")
+    reduce_timer_slack()
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    nanosleep = libc.clock_nanosleep
+    ts = _Timespec()
+    dt_ns = round(period_s * 1e9)
+    t0 = time.monotonic_ns()
+    n = round(duration_s / period_s)
+    late: list[float] = []
+    missed = 0
+    k = 1
+    while k <= n:
+        due = t0 + k * dt_ns
+        ts.tv_sec, ts.tv_nsec = divmod(due, 1_000_000_000)
+        nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
+        behind = time.monotonic_ns() - due
+        skipped = behind // dt_ns
+        missed += skipped
+        k += 1 + skipped
+        late.append((behind - skipped * dt_ns) * 1e-9)
+    return _stats(late, missed)
+
+
+def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str, Any]:
+    """One rclpy timer with an empty callback on the EventsExecutor; lateness, missed, CPU."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    from boom_sensors.ros_params import reduce_timer_slack
+
+    reduce_timer_slack()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node("timer_floor", context=context)
+        executor = EventsExecutor(context=context)
+        executor.add_node(node)
+        late: list[float] = []
+        state = {"prev": None, "missed": 0}
+        n = round(duration_s / period_s)
+
+        def tick() -> None:
+            now = time.perf_counter()
+            due = now + timer.time_until_next_call() * 1e-9 - period_s
+            if state["prev"] is not None:
+                late.append(now - due)
+                state["missed"] += max(round((due - state["prev"]) / period_s) - 1, 0)
+            state["prev"] = due
+
+        timer = node.create_timer(period_s, tick)
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        while len(late) + state["missed"] < n:
+            executor.spin_once(timeout_sec=0.1)
+        cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    out = _stats(late, int(state["missed"] or 0))
+    out["cpu_fraction"] = cpu
+    return out
+
+
+def _ring_member(index: int, size: int, duration_s: float) -> None:
+    """One process of the ring (run by `ring_floor`); member 0 prints the result as JSON."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import UInt64
+
+    from boom_sensors.ros_params import reduce_timer_slack
+
+    reduce_timer_slack()
+    rclpy.init()
+    node = rclpy.create_node(f"ring_floor_{index}")
+    qos = QoSProfile(depth=_RING_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(UInt64, f"/ring_floor/n{(index + 1) % size}", qos)
+    lap = {"token": 1, "laps": 0, "t0": 0.0, "done": False}
+
+    def forward(msg: Any) -> None:
+        if index != 0:
+            pub.publish(UInt64(data=msg.data))
+            return
+        if msg.data != lap["token"] or lap["done"]:
+            return  # a kick-off sent before the ring was matched, come round late: dropped
+        now = time.perf_counter()
+        if lap["laps"] == 0:
+            lap["t0"] = now
+        elif now - lap["t0"] >= duration_s:
+            print(json.dumps({"laps_per_s": lap["laps"] / (now - lap["t0"]),
+                              "laps": lap["laps"]}), flush=True)
+            lap["done"] = True
+            return
+        lap["laps"] += 1
+        pub.publish(UInt64(data=msg.data))
+
+    node.create_subscription(UInt64, f"/ring_floor/n{index}", forward, qos)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        if index == 0:
+            # kick off until one lap came round (discovery of the whole ring is not known
+            # here); each kick-off has its own token, so one token circulates
+            next_kick = time.perf_counter() + 1.0
+            while not lap["done"]:
+                if lap["laps"] == 0 and time.perf_counter() > next_kick:
+                    lap["token"] += 1
+                    pub.publish(UInt64(data=lap["token"]))
+                    next_kick = time.perf_counter() + 0.5
+                executor.spin_once(timeout_sec=0.05)
+        else:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def ring_floor(size: int, duration_s: float, domain_id: int) -> dict[str, Any]:
+    """Laps per second of one message passed round ``size`` processes (module docstring)."""
+    if size < 2:
+        raise ValueError(f"ring_floor: size {size} must be >= 2 processes")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    procs = [subprocess.Popen([sys.executable, __file__, "--ring-member", str(i),
+                               "--ring-size", str(size), "--duration-s", str(duration_s)],
+                              env=env, stdout=subprocess.PIPE if i == 0 else None)
+             for i in range(size)]
+    try:
+        out, _ = procs[0].communicate(timeout=60.0 + 2.0 * duration_s)
+        if procs[0].returncode != 0:
+            raise RuntimeError(f"ring_floor: member 0 exited with status {procs[0].returncode}")
+        return dict(json.loads(out.decode().strip().splitlines()[-1]))
+    finally:
+        for p in procs[1:]:
+            p.send_signal(2)  # SIGINT: the member leaves its spin loop
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def floor_line(label: str, m: dict[str, Any]) -> str:
+    """One printed line of a `sleep_floor` or `timer_floor` result."""
+    return (f"{label}: lateness p50 {m['lateness_p50_us']:.0f} us, "
+            f"p99 {m['lateness_p99_us']:.0f} us, max {m['lateness_max_us']:.0f} us; "
+            f"missed {m['missed']} ({100 * m['missed_fraction']:.3f} %)"
+            + (f"; CPU {100 * m['cpu_fraction']:.1f} % of a core" if "cpu_fraction" in m else ""))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--duration-s", type=float, default=10.0)
+    ap.add_argument("--ring-size", type=int, default=5)
+    ap.add_argument("--domain-id", type=int, default=110,
+                    help="ROS domain of the timer and the ring (default 110: below the "
+                         "tests' 120 and up)")
+    ap.add_argument("--ring-member", type=int, default=-1, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.ring_member >= 0:
+        _ring_member(args.ring_member, args.ring_size, args.duration_s)
+        return
+    for hz in (2000, 1000):
+        print(floor_line(f"sleep loop, {hz} Hz", sleep_floor(1.0 / hz, args.duration_s)),
+              flush=True)
+        print(floor_line(f"rclpy timer, {hz} Hz",
+                         timer_floor(1.0 / hz, args.duration_s, args.domain_id)), flush=True)
+    for size in sorted({2, args.ring_size}):
+        r = ring_floor(size, args.duration_s, args.domain_id)
+        print(f"ring of {size} processes: {r['laps_per_s']:.0f} laps/s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
