@@ -127,6 +127,7 @@ def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str,
 def _ring_member(index: int, size: int, duration_s: float) -> None:
     """One process of the ring (run by `ring_floor`); member 0 prints the result as JSON."""
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import UInt64
@@ -174,8 +175,8 @@ def _ring_member(index: int, size: int, duration_s: float) -> None:
         else:
             while rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # SIGINT from ring_floor: rclpy's handler shut the context down
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()

@@ -4,13 +4,15 @@
 
 1. Lockstep, whole graph, 0.5 ms period, all nodes in one process on one EventsExecutor:
    cycles per second (median over repeats; target >= 3000, i.e. 1.5x real time), with the
-   in-process bus (boom_sensors.ros_intra, the default) and with every message through DDS
-   (``intra_process=False``), the two alternated within each repeat.
+   in-process bus (boom_sensors.ros_intra, the default), with every message through DDS
+   (``intra_process=False``) and with the bus and the process pinned to one CPU
+   (``--pin-cpu``), the three alternated within each repeat.
 2. Lockstep, each node its own process: cycles per second (target >= 2000, 1x real time).
 3. Real-time mode: plant timer lateness after each period boundary (p50/p99/max) and missed
    deadlines (periods without a tick), at 2 kHz with the second core idle and with it busy,
    and at 1 kHz; with all nodes in one process (one executor thread, so one core does all
-   the work and the second is idle; with and without the bus) and with one process per node.
+   the work and the second is idle; with and without the bus, and with the bus and the process
+   pinned to one CPU, ``--pin-cpu``, as ``boom_graph --cpus``) and with one process per node.
    Resident memory of each node process. Also the command deadline: ticks at which the
    chain had not yet answered the previous sample (``late_commands``).
 4. Beside them, in the same run and under the same load, what the machine gives a loop that
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import functools
 import itertools
+import os
 import statistics
 import subprocess
 import sys
@@ -35,6 +38,7 @@ from typing import Any
 
 from bench_floor import floor_line, ring_floor, sleep_floor, timer_floor
 from boom_plant_sim.ros_graph import run_in_process, run_in_processes
+from boom_sensors.ros_params import cpu_set, pin_to_cpus
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
@@ -48,6 +52,16 @@ def _busy() -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
+def _pinned(cpus: str, *args: Any, **kwargs: Any) -> dict[str, Any]:
+    """`run_in_process` with this process on ``cpus`` (as ``boom_graph --cpus``), then back."""
+    saved = os.sched_getaffinity(0)
+    pin_to_cpus(cpus)
+    try:
+        return run_in_process(*args, **kwargs)
+    finally:
+        os.sched_setaffinity(0, saved)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -55,13 +69,20 @@ def main() -> None:
     ap.add_argument("--realtime-s", type=float, default=60.0)
     ap.add_argument("--skip-lockstep", action="store_true")
     ap.add_argument("--only", choices=("all", "one-process"), default="all")
+    ap.add_argument("--pin-cpu", default="1",
+                    help="CPU of the pinned one-process case (boom_graph --cpus; default 1)")
     ap.add_argument("--floor-s", type=float, default=20.0,
                     help="duration of each floor measurement (default 20 s)")
     args = ap.parse_args()
+    try:
+        cpu_set(args.pin_cpu)
+    except ValueError as exc:
+        raise SystemExit(f"bench_graph: --pin-cpu: {exc}") from None
     one: tuple[tuple[str, Callable[..., dict[str, Any]]], ...] = (
         ("one process, in-process bus", run_in_process),
-           ("one process, all through DDS",
-            functools.partial(run_in_process, intra_process=False)))
+        ("one process, all through DDS", functools.partial(run_in_process, intra_process=False)),
+        (f"one process, in-process bus, pinned to CPU {args.pin_cpu}",
+         functools.partial(_pinned, args.pin_cpu)))
     per_node: tuple[tuple[str, Callable[..., dict[str, Any]]], ...] = (
         () if args.only == "one-process" else (("one process per node", run_in_processes),))
     if not args.skip_lockstep:
@@ -86,9 +107,10 @@ def main() -> None:
             print(f"lockstep, {label}: median {statistics.median(r):.0f} cycles/s = "
                   f"{statistics.median(r) * 0.0005:.2f}x real time "
                   f"(runs: {', '.join(f'{x:.0f}' for x in r)})", flush=True)
-        a, b = (rates[label] for label, _ in one)
+        a, b, c = (rates[label] for label, _ in one)
         print(f"  bus / DDS, paired per repeat: "
-              f"{', '.join(f'{x / y:.2f}' for x, y in zip(a, b, strict=True))}", flush=True)
+              f"{', '.join(f'{x / y:.2f}' for x, y in zip(a, b, strict=True))}; pinned / "
+              f"not: {', '.join(f'{z / x:.2f}' for x, z in zip(a, c, strict=True))}", flush=True)
     cases = (("2 kHz, second core idle", 0.0005, False),
              ("2 kHz, second core busy", 0.0005, True),
              ("1 kHz, second core idle", 0.001, False))

@@ -55,6 +55,7 @@ from typing import Any
 from rclpy.parameter import Parameter
 
 from boom_plant_sim.ros_graph import Graph
+from boom_sensors.ros_params import cpu_set, pin_to_cpus
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
@@ -74,14 +75,17 @@ def _machine_busy() -> tuple[float, float]:
 
 
 def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,
-                        nice: int = 0, decimated: bool = True) -> subprocess.Popen[str]:
+                        nice: int = 0, decimated: bool = True,
+                        cpus: str = "") -> subprocess.Popen[str]:
     """``python -m boom_tools.rerun_view_node`` headless, .rrd at `rrd`, in domain `domain_id`.
 
     ``nice`` > 0: the process runs at that niceness (``nice -n`` on the command line), below the
     control graph when both want a core. ``decimated``: the view's parameter of that name
-    (read the nodes' 50 Hz /view copies; false: the 2 kHz topics).
+    (read the nodes' 50 Hz /view copies; false: the 2 kHz topics). ``cpus``: the CPUs it may
+    run on (``taskset -c``, e.g. "1"; "" = any).
     """
     return subprocess.Popen(
+        (["taskset", "-c", cpus] if cpus else []) +
         (["nice", "-n", str(nice)] if nice > 0 else []) +
         [sys.executable, "-m", "boom_tools.rerun_view_node", "--ros-args", "--params-file",
          str(CONFIG / "rerun_view.yaml"), "-p", f"rrd_path:={rrd}", "-p", f"sources:={sources}",
@@ -126,7 +130,7 @@ def _spin_to_end(graph: Graph, duration_s: float) -> dict[str, Any]:
 
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
                 tmp: Path, nice: int = 0, decimated: bool = True,
-                period_s: float = 0.0005) -> dict[str, Any]:
+                period_s: float = 0.0005, view_cpus: str = "") -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
@@ -136,8 +140,8 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     """
     dom = next(_dom)
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
-    view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated) if with_view
-            else None)
+    view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated, view_cpus)
+            if with_view else None)
     graph = Graph(CONFIG, {"controller": {"controller": "arc", "control_period_s": period_s},
                            "setpoint": {"control_period_s": period_s},
                            "plant_sim": {"scenario": TC1, "mode": "realtime",
@@ -339,6 +343,16 @@ def main_process(args: argparse.Namespace) -> None:
     """--view process: the graph here, the view as its own process; order rotated per repeat."""
     if args.mode != "realtime":
         raise SystemExit("bench_rerun: --view process measures the real-time graph only")
+    try:
+        if args.view_cpus:
+            cpu_set(args.view_cpus)  # checked before this process is pinned; taskset's
+        if args.graph_cpus:
+            # this thread, before any rclpy context: the executor and the DDS threads made
+            # later inherit it
+            pin_to_cpus(args.graph_cpus)
+            print(f"graph (this process) on CPUs {args.graph_cpus}", flush=True)
+    except ValueError as exc:
+        raise SystemExit(f"bench_rerun: {exc}") from None
     alone, remote = publish_cost_remote()
     print(f"publication CPU of a 2 kHz topic (best of 3 x 20000): {alone:.2f} us alone, "
           f"{remote:.2f} us with a keep-last-1 reader of it in another process (the view "
@@ -355,10 +369,12 @@ def main_process(args: argparse.Namespace) -> None:
             for label, decimated in cases[turn:] + cases[:turn]:
                 with_view = decimated is not None
                 m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
-                                Path(tmp), args.view_nice, bool(decimated), args.period_s)
+                                Path(tmp), args.view_nice, bool(decimated), args.period_s,
+                                args.view_cpus)
                 rows[(rep + 1, label)] = m
+                pin = f", CPUs {args.view_cpus}" if args.view_cpus else ""
                 what = (f"with rerun_view as its own process ({args.sources}, "
-                        f"{args.rate_hz:g} Hz, nice {args.view_nice}, {label})" if with_view
+                        f"{args.rate_hz:g} Hz, nice {args.view_nice}{pin}, {label})" if with_view
                         else "without rerun_view")
                 extra = ""
                 if with_view:
@@ -422,6 +438,12 @@ def main() -> None:
     ap.add_argument("--view-nice", type=int, default=0,
                     help="--view process: run the view at this niceness (nice -n; 0 = as the "
                          "graph)")
+    ap.add_argument("--graph-cpus", default="",
+                    help="--view process: CPUs the graph (this process) may run on, e.g. 0 "
+                         "(sched_setaffinity; default: any)")
+    ap.add_argument("--view-cpus", default="",
+                    help="--view process: CPUs the view process may run on, e.g. 1 "
+                         "(taskset -c; default: any)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "

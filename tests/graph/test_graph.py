@@ -6,6 +6,7 @@ Every graph gets its own rclpy Context and ROS domain; all spins are bounded.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -242,3 +243,21 @@ def test_processes_bring_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> N
     code = main(["run", "--scenario", str(TC1), "--duration-s", "0.5", "--processes",
                  "--config-dir", str(tmp_path), "--domain-id", str(next(_domains))])
     assert code == 1
+
+
+def test_cpus_option_pins_the_run_and_refuses_what_is_not_a_cpu_here(
+        capfd: pytest.CaptureFixture[str]) -> None:
+    from boom_plant_sim.ros_graph import main
+
+    for bad, why in (("99999", "not CPUs of this process"), ("one", "comma-separated")):
+        assert main(["run", "--scenario", str(TC1), "--cpus", bad]) == 2
+        err = capfd.readouterr().err
+        assert f"--cpus: CPU list {bad!r}: {why}" in err and "allowed here: [" in err
+    saved = os.sched_getaffinity(0)
+    cpu = max(saved)
+    try:
+        assert main(["run", "--scenario", str(TC1), "--duration-s", "0.1", "--cpus", str(cpu),
+                     "--domain-id", str(next(_domains))]) == 0
+        assert os.sched_getaffinity(0) == {cpu}
+    finally:
+        os.sched_setaffinity(0, saved)

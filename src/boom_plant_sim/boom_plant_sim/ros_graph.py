@@ -378,6 +378,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.add_argument("--standby", action="store_true",
                        help="add a hot-standby controller and the command_mux "
                             "(config/command_mux.yaml; docs/SAFETY.md)")
+        p.add_argument("--cpus", default=None, metavar="LIST",
+                       help="run this process (and with --processes every node process) "
+                            "only on these CPUs, e.g. 1 (sched_setaffinity; default: any; "
+                            "docs/GRAPH.md)")
         p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
                        help="one process: send every message through DDS, also between the "
                             "nodes of the process (default: by function call where only "
@@ -389,6 +393,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"boom_graph: error: {config_dir}/plant_sim.yaml not found (--config-dir)",
               file=sys.stderr)
         return 2
+    if args.cpus is not None:
+        from boom_sensors.ros_params import pin_to_cpus
+
+        try:
+            pin_to_cpus(args.cpus)
+        except ValueError as exc:
+            print(f"boom_graph: error: --cpus: {exc}", file=sys.stderr)
+            return 2
     record: dict[str, Any] | None = None
     if getattr(args, "record", None):
         record = {"bag": str(Path(args.record).resolve())}

@@ -41,11 +41,13 @@ from boom_sensors.schema import Param, Schema
 
 __all__ = [
     "ParameterError",
+    "cpu_set",
     "declare_schema",
     "declare_schema_or_destroy",
     "descriptor_for",
     "diagnostics_message",
     "param_values",
+    "pin_to_cpus",
     "run_node",
 ]
 
@@ -244,6 +246,38 @@ def reduce_timer_slack() -> bool:
         return int(libc.prctl(29, 1, 0, 0, 0)) == 0  # PR_SET_TIMERSLACK = 29
     except (OSError, AttributeError):
         return False
+
+
+def cpu_set(cpus: str) -> set[int]:
+    """CPU numbers from "1" or "0,1"; ValueError naming the value and the CPUs allowed here.
+
+    Allowed: the CPUs this process may run on now (``os.sched_getaffinity``).
+    """
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    try:
+        want = {int(x) for x in cpus.split(",")}
+    except ValueError:
+        raise ValueError(f"CPU list {cpus!r}: comma-separated CPU numbers expected (e.g. 1 or "
+                         f"0,1); allowed here: {allowed}") from None
+    if not want <= set(allowed):
+        raise ValueError(f"CPU list {cpus!r}: not CPUs of this process; allowed here: {allowed}")
+    return want
+
+
+def pin_to_cpus(cpus: str) -> set[int]:
+    """Let this thread, and the threads and processes it starts later, run only on ``cpus``.
+
+    ``cpus`` as for `cpu_set` (Linux sched_setaffinity). Kept on one core the real-time
+    graph's executor thread is not moved between cores (docs/GRAPH.md, "Pinned to one core").
+    Call it before ``rclpy.init`` so the DDS threads inherit it. Returns the set applied.
+    """
+    import os
+
+    want = cpu_set(cpus)
+    os.sched_setaffinity(0, want)
+    return want
 
 
 def run_node(
