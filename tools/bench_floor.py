@@ -8,8 +8,9 @@ a loop that does no work. Three floors, each with the metrics of the graph's own
 
 - ``sleep_floor``: a loop that only sleeps to each period boundary (``clock_nanosleep`` with an
   absolute deadline through ctypes, 1 ns timer slack) and reads the clock. Its lateness and
-  missed periods are the kernel's and the virtual machine's, not Python's or ROS's: no
-  real-time loop in any language does better here.
+  missed periods are the kernel's and the virtual machine's, not ROS's: a sleeping loop at
+  normal priority does no better here (a throwaway C loop doing the same gave the same).
+  Real-time priority (SCHED_FIFO) and busy-waiting were not tried.
 - ``timer_floor``: one rclpy timer with an empty callback on the EventsExecutor, spun as the
   graph is (``spin_once`` in a loop). Lateness as the plant measures it (its due time from
   rcl's schedule); the missed periods are those rcl skipped.
@@ -20,8 +21,11 @@ a loop that does no work. Three floors, each with the metrics of the graph's own
   controller, valve driver: five).
 
 Lateness is measured after each period boundary; a tick later than one period counts the
-periods it skipped as missed, and its lateness is taken after the last boundary passed, as in
-``boom_plant_sim.plant_sim_node``.
+periods it skipped as missed. The sleep loop takes its lateness after the last boundary
+passed, so it stays below a period. The timer, like ``boom_plant_sim.plant_sim_node``, takes
+the boundary from rcl's schedule, which moves on when rcl hands the timer to the executor,
+not when its callback runs: a callback that waited in the executor's queue can be more than a
+period late with no period missed (the graph's max lateness above 0.5 ms at 2 kHz).
 """
 
 from __future__ import annotations
@@ -29,8 +33,10 @@ from __future__ import annotations
 import argparse
 import ctypes
 import ctypes.util
+import errno
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -63,7 +69,7 @@ def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
         raise ValueError(f"sleep_floor: period_s {period_s} must be > 0 and duration_s "
                          f"{duration_s} at least 10 periods")
     reduce_timer_slack()
-    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=False)
     nanosleep = libc.clock_nanosleep
     ts = _Timespec()
     dt_ns = round(period_s * 1e9)
@@ -75,8 +81,12 @@ def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
     while k <= n:
         due = t0 + k * dt_ns
         ts.tv_sec, ts.tv_nsec = divmod(due, 1_000_000_000)
-        nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
-        behind = time.monotonic_ns() - due
+        rc = nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
+        while rc == errno.EINTR:  # a signal: sleep on to the same deadline
+            rc = nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
+        if rc != 0:
+            raise OSError(rc, f"sleep_floor: clock_nanosleep failed: {os.strerror(rc)}")
+        behind = max(time.monotonic_ns() - due, 0)
         skipped = behind // dt_ns
         missed += skipped
         k += 1 + skipped
@@ -91,6 +101,9 @@ def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str,
 
     from boom_sensors.ros_params import reduce_timer_slack
 
+    if period_s <= 0.0 or duration_s < 10 * period_s:
+        raise ValueError(f"timer_floor: period_s {period_s} must be > 0 and duration_s "
+                         f"{duration_s} at least 10 periods")
     reduce_timer_slack()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -193,13 +206,22 @@ def ring_floor(size: int, duration_s: float, domain_id: int) -> dict[str, Any]:
                               env=env, stdout=subprocess.PIPE if i == 0 else None)
              for i in range(size)]
     try:
-        out, _ = procs[0].communicate(timeout=60.0 + 2.0 * duration_s)
+        limit = time.monotonic() + 60.0 + 2.0 * duration_s
+        while procs[0].poll() is None:  # supervising the members, not synchronising data
+            dead = [(i, p.returncode) for i, p in enumerate(procs) if p.poll() is not None]
+            if dead or time.monotonic() > limit:
+                raise RuntimeError(
+                    f"ring_floor: members (index, exit status) {dead} ended before the ring "
+                    f"finished" if dead else f"ring_floor: no result within "
+                    f"{60.0 + 2.0 * duration_s:.0f} s")
+            time.sleep(0.2)
+        out = procs[0].stdout.read() if procs[0].stdout is not None else b""
         if procs[0].returncode != 0:
             raise RuntimeError(f"ring_floor: member 0 exited with status {procs[0].returncode}")
         return dict(json.loads(out.decode().strip().splitlines()[-1]))
     finally:
         for p in procs[1:]:
-            p.send_signal(2)  # SIGINT: the member leaves its spin loop
+            p.send_signal(signal.SIGINT)  # the member leaves its spin loop
         for p in procs:
             try:
                 p.wait(timeout=10)

@@ -53,7 +53,11 @@ def _busy() -> subprocess.Popen[bytes]:
 
 
 def _pinned(cpus: str, *args: Any, **kwargs: Any) -> dict[str, Any]:
-    """`run_in_process` with this process on ``cpus`` (as ``boom_graph --cpus``), then back."""
+    """`run_in_process` with this thread on ``cpus`` (as ``boom_graph --cpus``), then back.
+
+    The graph's context and its DDS threads are made inside, so they run on ``cpus``; threads
+    this process already had keep their CPUs (``boom_graph --cpus`` pins a fresh process).
+    """
     saved = os.sched_getaffinity(0)
     pin_to_cpus(cpus)
     try:
@@ -117,7 +121,8 @@ def main() -> None:
     for label, period, busy in cases:  # the floors first, under the same load
         hog = _busy() if busy else None
         try:
-            print(floor_line(f"floor: sleep loop, {label}", sleep_floor(period, args.floor_s)))
+            print(floor_line(f"floor: sleep loop, {label}", sleep_floor(period, args.floor_s)),
+                  flush=True)
             print(floor_line(f"floor: bare rclpy timer, {label}",
                               timer_floor(period, args.floor_s, next(_dom))), flush=True)
         finally:

@@ -272,11 +272,12 @@ def _cpu_per_publish_us(pub: Any, msg: Any, n: int, yield_every: int = 0) -> flo
     return best
 
 
-def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
+def publish_cost_remote(n: int = 20_000, view_cpus: str = "") -> tuple[float, float]:
     """CPU per publish (us) of /sim/truth alone and with the view process's reader.
 
     The view process (sources truth) subscribes /sim/truth keep-last-1 from another process:
     the publisher's call then goes through the DDS transport instead of intra-process delivery.
+    ``view_cpus``: as `_start_view_process`.
     """
     import rclpy
     from rclpy.node import Node
@@ -301,7 +302,7 @@ def publish_cost_remote(n: int = 20_000) -> tuple[float, float]:
         alone = per_publish()
         with tempfile.TemporaryDirectory() as tmp:
             view = _start_view_process(dom, "truth", 50.0, Path(tmp) / "cost.rrd",
-                                       decimated=False)
+                                       decimated=False, cpus=view_cpus)
             t0 = time.monotonic()
             while pub.get_subscription_count() < 1:  # bounded wait for the view's reader
                 if time.monotonic() - t0 > 60.0 or view.poll() is not None:
@@ -344,16 +345,21 @@ def main_process(args: argparse.Namespace) -> None:
     if args.mode != "realtime":
         raise SystemExit("bench_rerun: --view process measures the real-time graph only")
     try:
+        # the view on its CPUs, or on those this process had before it was pinned (taskset:
+        # a child would otherwise inherit the graph's pinning)
         if args.view_cpus:
-            cpu_set(args.view_cpus)  # checked before this process is pinned; taskset's
+            cpu_set(args.view_cpus)
+        elif args.graph_cpus:
+            args.view_cpus = ",".join(str(c) for c in sorted(os.sched_getaffinity(0)))
         if args.graph_cpus:
             # this thread, before any rclpy context: the executor and the DDS threads made
             # later inherit it
             pin_to_cpus(args.graph_cpus)
-            print(f"graph (this process) on CPUs {args.graph_cpus}", flush=True)
+            print(f"graph (this process) on CPUs {args.graph_cpus}, the view on "
+                  f"{args.view_cpus}", flush=True)
     except ValueError as exc:
         raise SystemExit(f"bench_rerun: {exc}") from None
-    alone, remote = publish_cost_remote()
+    alone, remote = publish_cost_remote(view_cpus=args.view_cpus)
     print(f"publication CPU of a 2 kHz topic (best of 3 x 20000): {alone:.2f} us alone, "
           f"{remote:.2f} us with a keep-last-1 reader of it in another process (the view "
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
@@ -443,7 +449,7 @@ def main() -> None:
                          "(sched_setaffinity; default: any)")
     ap.add_argument("--view-cpus", default="",
                     help="--view process: CPUs the view process may run on, e.g. 1 "
-                         "(taskset -c; default: any)")
+                         "(taskset -c; default: any, also with --graph-cpus)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "

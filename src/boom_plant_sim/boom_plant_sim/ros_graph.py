@@ -381,7 +381,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.add_argument("--cpus", default=None, metavar="LIST",
                        help="run this process (and with --processes every node process) "
                             "only on these CPUs, e.g. 1 (sched_setaffinity; default: any; "
-                            "docs/GRAPH.md)")
+                            "docs/GRAPH.md, 'Pinned to one core')")
         p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
                        help="one process: send every message through DDS, also between the "
                             "nodes of the process (default: by function call where only "

@@ -44,7 +44,9 @@ When they are delivered:
   directly after it waits behind that message. A parameter set on a node of the executor
   supersedes a wake-up already on its way with one queued behind the set's
   ``/parameter_events`` message, so the other nodes (a hot standby following the primary) see
-  the set before the next delivery.
+  the set before the next delivery. This order relies on Fast DDS handing a message between
+  two nodes of one process to the reader inside ``publish()`` (its executor event is queued
+  before ``publish()`` returns), as it does with the Jazzy wheels here.
 - A drain delivers at most `DRAIN_BUDGET` messages (lockstep never empties the queue: the
   plant steps on the applied command and publishes the next period); the rest waits for the
   next wake-up. The budget is a count, so lockstep stays deterministic.
@@ -445,7 +447,7 @@ class BusExecutor:
         self._forget(node)
 
     def get_nodes(self) -> list[Any]:
-        """The nodes added (not the bus's own wake-up node)."""
+        """The nodes added."""
         return list(self._nodes)
 
     def spin_once(self, timeout_sec: float | None = None) -> None:

@@ -269,9 +269,10 @@ def cpu_set(cpus: str) -> set[int]:
 def pin_to_cpus(cpus: str) -> set[int]:
     """Let this thread, and the threads and processes it starts later, run only on ``cpus``.
 
-    ``cpus`` as for `cpu_set` (Linux sched_setaffinity). Kept on one core the real-time
-    graph's executor thread is not moved between cores (docs/GRAPH.md, "Pinned to one core").
-    Call it before ``rclpy.init`` so the DDS threads inherit it. Returns the set applied.
+    ``cpus`` as for `cpu_set` (Linux sched_setaffinity). On one core the real-time graph
+    missed about half as many 2 kHz deadlines here (docs/GRAPH.md, "Pinned to one core").
+    Call it before ``rclpy.init`` so the DDS threads inherit it. Threads that exist already
+    keep their CPUs. Returns the set applied.
     """
     import os
 
