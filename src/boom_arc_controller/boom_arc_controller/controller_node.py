@@ -61,6 +61,7 @@ from .guard import (
 from .ros_time import JumpWatchedClock, restart_if_due
 from .setpoint import SetpointSample
 from .supervisor import ControllerSupervisor, SupervisorConfig
+from .valve_driver_node import valve_command_msg
 
 __all__ = ["SCHEMA", "ControllerNode", "main", "supervisor_config"]
 
@@ -218,8 +219,7 @@ class ControllerNode(Node):
         if v["follow_node"]:
             self.create_subscription(ParameterEvent, "/parameter_events", self._on_followed,
                                      qos_profile_parameter_events)
-        self._cmd = ValveCommand(enabled=True)
-        self._cmd.header.frame_id = "boom_valve"
+        self._cmd = valve_command_msg(enabled=True)
         clock = self.get_clock()
         self._time = JumpWatchedClock(self, self._reset_after_jump)
         now = clock.now().nanoseconds
@@ -388,10 +388,7 @@ class ControllerNode(Node):
         self._publish_command(stamp, key, 0.0, request_valve)
 
     def _publish_command(self, stamp: Any, key: int, u: float, enabled: bool) -> None:
-        # a new message each period: one on the in-process bus is shared with its
-        # receivers and must not change after it went out (boom_sensors.ros_intra)
-        cmd = self._cmd = ValveCommand()
-        cmd.header.frame_id = "boom_valve"
+        cmd = self._cmd = valve_command_msg()  # new each period (valve_command_msg)
         cmd.header.stamp = stamp
         cmd.voltage_v = float(u)
         cmd.saturated = enabled and abs(u) >= self.values["max_voltage_v"]

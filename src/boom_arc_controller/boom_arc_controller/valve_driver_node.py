@@ -61,6 +61,17 @@ QOS = SUBSCRIBE_QOS
 """Subscriptions (and tests): boom_sensors.ros_qos."""
 
 
+def valve_command_msg(enabled: bool = False) -> ValveCommand:
+    """A new ValveCommand in the valve's frame (``boom_valve``).
+
+    A new one per publication: a message on the in-process bus is shared with its receivers
+    and must not change after it went out (boom_sensors.ros_intra).
+    """
+    m = ValveCommand(enabled=enabled)
+    m.header.frame_id = "boom_valve"
+    return m
+
+
 def _ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
@@ -130,8 +141,7 @@ class ValveDriverNode(LifecycleNode):
         self.last_tick_ns: int | None = None
         """Node-clock time of the latest watchdog tick."""
         self._now_ns = now_ns_of(self.get_clock())
-        self._out = ValveCommand()
-        self._out.header.frame_id = "boom_valve"
+        self._out = valve_command_msg()
         self._pub = ViewedPublisher(self, ValveCommand, v["applied_topic"], PUBLISH_QOS,
                                     v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -269,10 +279,7 @@ class ValveDriverNode(LifecycleNode):
         ``state_change``: the last word before commands stop (stop, disable); the /view copy
         gets it too, although its stamp is that of the last command.
         """
-        # a new message each time: one on the in-process bus is shared with its receivers
-        # and must not change after it went out (boom_sensors.ros_intra)
-        out = self._out = ValveCommand()
-        out.header.frame_id = "boom_valve"
+        out = self._out = valve_command_msg()
         out.header.stamp = stamp
         out.voltage_v = d.voltage_v
         out.saturated = d.saturated
