@@ -10,7 +10,9 @@ a loop that does no work. Three floors, each with the metrics of the graph's own
   absolute deadline through ctypes, 1 ns timer slack) and reads the clock. Its lateness and
   missed periods are the kernel's and the virtual machine's, not ROS's: a sleeping loop at
   normal priority does no better here (a throwaway C loop doing the same gave the same).
-  Real-time priority (SCHED_FIFO) and busy-waiting were not tried.
+  Busy-waiting was not tried. Real-time priority was (``--sched-fifo 50 --cpus 1``, 20 s
+  at 2 kHz, 2026-12-13): 0.19 % missed periods, as at normal priority, so what the loop loses
+  here is the virtual machine's (KVM) and not another process's.
 - ``timer_floor``: one rclpy timer with an empty callback on the EventsExecutor, spun as the
   graph is (``spin_once`` in a loop). Lateness as the plant measures it (its due time from
   rcl's schedule); the missed periods are those rcl skipped.
@@ -238,6 +240,32 @@ def floor_line(label: str, m: dict[str, Any]) -> str:
             + (f"; CPU {100 * m['cpu_fraction']:.1f} % of a core" if "cpu_fraction" in m else ""))
 
 
+def _set_scheduling(cpus: str, fifo_priority: int) -> None:
+    """Pin this process and/or make it SCHED_FIFO (children inherit both); one clear error."""
+    from boom_sensors.ros_params import pin_to_cpus
+
+    if cpus:
+        try:
+            pin_to_cpus(cpus)
+        except ValueError as exc:
+            raise SystemExit(f"bench_floor: --cpus: {exc}") from None
+    if fifo_priority:
+        lo, hi = (os.sched_get_priority_min(os.SCHED_FIFO),
+                  os.sched_get_priority_max(os.SCHED_FIFO))
+        if not lo <= fifo_priority <= hi:
+            raise SystemExit(f"bench_floor: --sched-fifo {fifo_priority}: a SCHED_FIFO "
+                             f"priority is {lo} to {hi}")
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
+        except PermissionError:
+            raise SystemExit("bench_floor: --sched-fifo: not permitted here (needs root or "
+                             "CAP_SYS_NICE, and an RLIMIT_RTPRIO of at least "
+                             f"{fifo_priority})") from None
+    if cpus or fifo_priority:
+        policy = "SCHED_FIFO " + str(fifo_priority) if fifo_priority else "normal priority"
+        print(f"floors on CPUs {sorted(os.sched_getaffinity(0))}, {policy}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration-s", type=float, default=10.0)
@@ -245,8 +273,17 @@ def main() -> None:
     ap.add_argument("--domain-id", type=int, default=110,
                     help="ROS domain of the timer and the ring (default 110: below the "
                          "tests' 120 and up)")
+    ap.add_argument("--cpus", default="",
+                    help="run the floors (and the ring's processes) only on these CPUs, e.g. 1 "
+                         "(sched_setaffinity, as boom_graph --cpus; default: any)")
+    ap.add_argument("--sched-fifo", type=int, default=0, metavar="PRIO",
+                    help="run the floors (and the ring's processes) at real-time priority "
+                         "PRIO, 1-99 (SCHED_FIFO; needs root or CAP_SYS_NICE; default 0: "
+                         "normal priority)")
     ap.add_argument("--ring-member", type=int, default=-1, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.ring_member < 0:
+        _set_scheduling(args.cpus, args.sched_fifo)
     if args.ring_member >= 0:
         _ring_member(args.ring_member, args.ring_size, args.duration_s)
         return

@@ -34,12 +34,20 @@ false``: the 2 kHz topics themselves, the design before the copies) or ``both`` 
 runs without the view, with it on the copies and with it on the 2 kHz topics, the order
 rotated from repeat to repeat; a last table row gives the medians, then the differences to the
 run without the view of the same repeat).
+
+    .venv/bin/python tools/bench_rerun.py --view process --control [--repeats 9]
+
+``--control``: each repeat also runs the graph a second time without the view, an A/A control
+for the noise of the comparison: printed are how far the two runs without the view differ, and
+in how many repeats the view's run used more executor CPU per period than both runs without it,
+with the chance of that many with no effect at all (one in three per repeat).
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import os
 import re
 import signal
@@ -334,10 +342,15 @@ def _what_it_reads(sources: str, decimated: bool) -> str:
     return f"{', '.join(fast)} ({rate}) and {', '.join(slow)} (100 Hz)"
 
 
-def _cases(reads: str) -> list[tuple[str, bool | None]]:
+CONTROL = "without, again"
+"""--control: the label of the second run without the view in each repeat (an A/A control)."""
+
+
+def _cases(reads: str, control: bool = False) -> list[tuple[str, bool | None]]:
     """(label, decimated or None for no view) of one repeat, in the order they run."""
     views = [(r, READS[r]) for r in READS if reads in (r, "both")]
-    return [("without", None), *((f"view reads {r}", d) for r, d in views)]
+    again = [(CONTROL, None)] if control else []
+    return [("without", None), *again, *((f"view reads {r}", d) for r, d in views)]
 
 
 def main_process(args: argparse.Namespace) -> None:
@@ -365,9 +378,10 @@ def main_process(args: argparse.Namespace) -> None:
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
     if args.repeats < 1:
         return  # --repeats 0: the publication cost only
-    cases = _cases(args.reads)
+    cases = _cases(args.reads, args.control)
     for label, decimated in cases[1:]:
-        print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
+        if decimated is not None:
+            print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
     rows: dict[tuple[int, str], dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeats):
@@ -428,6 +442,37 @@ def main_process(args: argparse.Namespace) -> None:
               f"{', '.join(f'{x:+.1f}' for x in dm)} points (median {statistics.median(dm):+.1f}), "
               f"executor CPU {', '.join(f'{x:+.0f}' for x in dc)} us per period "
               f"(median {statistics.median(dc):+.0f})", flush=True)
+    if args.control:
+        print(_control_summary(rows, labels, args.repeats), flush=True)
+
+
+def _control_summary(rows: dict[tuple[int, str], dict[str, Any]], labels: list[str],
+                     repeats: int) -> str:
+    """How each view case compares with the A/A spread of the two runs without the view.
+
+    Per repeat, a view case counts as slower when its executor CPU per period is above both
+    runs without the view of that repeat. With no effect of the view, the order of the three
+    runs is chance and that happens in one repeat of three; the chance of ``k`` or more of
+    ``n`` is printed (binomial tail, p = 1/3).
+    """
+    lines = []
+    aa = [abs(rows[(r, CONTROL)]["executor_cpu_us_per_period"]
+              - rows[(r, "without")]["executor_cpu_us_per_period"])
+          for r in range(1, repeats + 1)]
+    lines.append(f"A/A control (two runs without the view): |difference| of executor CPU per "
+                 f"period median {statistics.median(aa):.0f} us, max {max(aa):.0f} us")
+    for c in labels:
+        if c in ("without", CONTROL):
+            continue
+        k = sum(rows[(r, c)]["executor_cpu_us_per_period"]
+                > max(rows[(r, "without")]["executor_cpu_us_per_period"],
+                      rows[(r, CONTROL)]["executor_cpu_us_per_period"])
+                for r in range(1, repeats + 1))
+        tail = sum(math.comb(repeats, i) * (1 / 3) ** i * (2 / 3) ** (repeats - i)
+                   for i in range(k, repeats + 1))
+        lines.append(f"{c}: executor CPU above both runs without the view in {k} of {repeats} "
+                     f"repeats (chance of {k} or more with no effect: {tail:.3f})")
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -450,6 +495,9 @@ def main() -> None:
     ap.add_argument("--view-cpus", default="",
                     help="--view process: CPUs the view process may run on, e.g. 1 "
                          "(taskset -c; default: any, also with --graph-cpus)")
+    ap.add_argument("--control", action="store_true",
+                    help="--view process: each repeat also runs a second time without the view "
+                         "(an A/A control: how far two runs differ with no view at all)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
