@@ -24,12 +24,13 @@ controller:
     arc.k3s1: 150.0  # [1/s], in (0, 10000]
     # ARC pressure-error robust gain.
     arc.k3s2: 100.0  # [1/s], in [0, 10000]
-    # adaptation rates Γ for θ = [B/m, A_f/m, d_n, C_t].
-    arc.gamma: [3.0, 0.01, 0.3, 1.0e-28]  # [per θ], each in [0, 1000000000]
-    # projection lower bounds of θ.
-    arc.theta_min: [0.0, 0.0, -75.0, 0.0]  # [per θ], each in [-1000000000, 1000000000]
-    # projection upper bounds of θ.
-    arc.theta_max: [1000.0, 5.0, 75.0, 2.0e-12]  # [per θ], each in [-1000000000, 1000000000]
+    # adaptation rates Γ for θ = [B/m, A_f/m, d_n, C_t] (dθ̂_i/dt = Γ_i τ_i, τ the
+    # adaptation function, docs/ARC.md).
+    arc.gamma: [3.0, 0.01, 0.3, 1.0e-28]  # [θ_i/(s·τ_i)], each in [0, 1000000000]
+    # projection lower bounds of θ = [B/m, A_f/m, d_n, C_t].
+    arc.theta_min: [0.0, 0.0, -75.0, 0.0]  # [1/s, m/s², m/s², m³/(s·Pa)], each in [-1e9, 1e9]
+    # projection upper bounds of θ = [B/m, A_f/m, d_n, C_t].
+    arc.theta_max: [1000.0, 5.0, 75.0, 2.0e-12]  # [1/s, m/s², m/s², m³/(s·Pa)], each in [-1e9, 1e9]
     # velocity observer bandwidth.
     observer.bandwidth_hz: 60.0  # [Hz], in (0, 500]
     # hold when no good /boom/cylinder/setpoint for this long (10 control periods: above the 1 ms

@@ -22,6 +22,9 @@ plant_sim:
     truth_every: 1  # in [1, 100000]
     # publish /platform/motion every N periods.
     platform_every: 20  # in [1, 100000]
+    # publish the run's status (periods, lost lockstep periods) on /diagnostics every N periods,
+    # and at every lost period and at the end.
+    diagnostics_every_periods: 2000  # in [1, 1000000000]
     # rate of the decimated copy of /sim/truth and /boom/cylinder/state on <topic>/view, for the
     # live view (first message in each 1/rate interval of stamp time; sent only while subscribed; 0
     # = none; docs/LIVE_VIEW.md).

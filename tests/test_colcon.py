@@ -1,15 +1,17 @@
 """colcon builds the workspace against the project venv, and every executable lands where
 ``ros2 run <pkg> <exe>`` looks for it (install/<pkg>/lib/<pkg>/<exe>) and starts.
 
-"Starts" is checked without timing: each node is started with one invalid parameter and must
-exit with status 2 and a message naming that parameter, which proves it imported, parsed its
-parameters and validated them. The console tools print their help.
+"Starts" is checked without timing, twice: each node started with one invalid parameter must
+exit with status 2 and a message naming that parameter (it imported, parsed its parameters
+and validated them); started with its config/<exe>.yaml, its node must join the ROS graph and
+SIGINT must end it with status 0. The console tools print their help.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from domains import domain_ids
+from subprocs import stop_when_ready
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = next(domain_ids(90, 1))
@@ -99,3 +102,39 @@ def test_boom_msgs_interfaces_are_installed(install: Path) -> None:
     for name in ("RollEstimate", "CylinderSetpoint", "CylinderState", "ValveCommand",
                  "ControllerStatus", "PlatformMotion", "PlantTruth"):
         assert (share / f"{name}.msg").exists(), name
+
+
+@pytest.fixture(scope="module")
+def small_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Test 1 (ARC, 21 s: its index window is 20 s) as a bag, every 20th period."""
+    from boom_plant_sim.scenario import load_scenario
+    from boom_plant_sim.simulate import simulate
+    from boom_tools.traces import from_simulation, write_bag
+
+    scenario = load_scenario(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
+    result = simulate(scenario, "arc", duration_s=21.0)
+    bag = tmp_path_factory.mktemp("replay") / "tc1"
+    write_bag(bag, from_simulation(result, scenario, "arc", duration_s=21.0), every=20)
+    return bag
+
+
+@pytest.mark.parametrize(("pkg", "exe"), sorted(EXECUTABLES))
+def test_node_executable_runs_with_its_config_and_stops_cleanly_on_ctrl_c(
+    install: Path, pkg: str, exe: str, tmp_path: Path, small_bag: Path,
+) -> None:
+    """Each node, as ``ros2 run`` starts it with ``--params-file config/<exe>.yaml``: its node
+    joins the ROS graph, and SIGINT (Ctrl-C) ends it with exit status 0."""
+    extra = {"recorder": ["-p", f"bag:={tmp_path / 'bag'}"],
+             "replay": ["-p", f"bag:={small_bag}", "-p", "loop:=true"],
+             "rerun_view": ["-p", f"rrd_path:={tmp_path / 'view.rrd'}"]}.get(exe, [])
+    path = install / pkg / "lib" / pkg / exe
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    proc = subprocess.Popen([str(path), "--ros-args", "--params-file",
+                             str(ROOT / "config" / f"{exe}.yaml"), *extra],
+                            env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    out, err = stop_when_ready(proc, DOMAIN, lambda probe: lambda: exe in probe.get_node_names(),
+                               signal.SIGINT)  # up to 2 min for discovery
+    assert proc.returncode == 0, out + err
+    assert "Traceback" not in err, err

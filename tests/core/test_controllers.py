@@ -465,6 +465,50 @@ def test_backward_time_jump_restarts_what_integrates(controller: str) -> None:
     assert math.isfinite(sup.step(_sp(0.02), 0.02, 2.0e5))
 
 
+def _learned_arc() -> tuple[Any, list[float], list[float]]:
+    """A supervised ARC whose θ̂ has moved away from nominal: (supervisor, learned, nominal)."""
+    sup = _supervisor("arc")
+    for _ in range(1000):
+        sup.step(_sp(0.01), 0.0, 2.0e5)
+    learned = list(sup.controller.theta_hat)
+    nominal = list(make_controller("arc", DT, SCALAR_OPS).theta_hat)  # type: ignore[attr-defined]
+    assert learned != nominal
+    return sup, learned, nominal
+
+
+def _nearer(theta: list[float], a: list[float], b: list[float]) -> bool:
+    """Each θ̂ element that differs between ``a`` and ``b`` is nearer ``a`` (one step moves
+    an element by far less than learned and nominal differ in this open-loop run)."""
+    return all(abs(t - x) < abs(t - y) for t, x, y in zip(theta, a, b, strict=True) if x != y)
+
+
+@pytest.mark.parametrize("change", ["k1", "gamma"])
+def test_a_gain_or_adaptation_rate_change_keeps_the_learned_theta_hat(change: str) -> None:
+    import dataclasses
+
+    sup, learned, nominal = _learned_arc()
+    arc = sup.config.arc
+    arc = (dataclasses.replace(arc, k1=2.0 * arc.k1) if change == "k1"
+           else dataclasses.replace(arc, gamma=tuple(2.0 * g for g in arc.gamma)))
+    sup.request(dataclasses.replace(sup.config, arc=arc))
+    sup.step(_sp(0.01), 0.0, 2.0e5)
+    assert sup.config.arc == arc and sup.switches == 1
+    # one more adaptation step from the learned values, not a restart from nominal
+    assert _nearer(list(sup.controller.theta_hat), learned, nominal)
+
+
+def test_a_reset_is_not_cancelled_by_a_parameter_change_before_the_next_step() -> None:
+    import dataclasses
+
+    sup, learned, nominal = _learned_arc()
+    sup.reset()  # ~/reset
+    arc = dataclasses.replace(sup.config.arc, k1=2.0 * sup.config.arc.k1)
+    sup.request(dataclasses.replace(sup.config, arc=arc))  # a gain set in the same period
+    sup.step(_sp(0.01), 0.0, 2.0e5)
+    assert sup.config.arc == arc
+    assert _nearer(list(sup.controller.theta_hat), nominal, learned)
+
+
 # ------------------------------------------------------------------ input guards (guard.py)
 
 

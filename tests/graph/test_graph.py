@@ -7,21 +7,30 @@ Every graph gets its own rclpy Context and ROS domain; all spins are bounded.
 from __future__ import annotations
 
 import os
+import re
+import signal
+import subprocess
+import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+import rclpy
 from rclpy.parameter import Parameter
 
 from boom_plant_sim.ros_graph import Graph, run_in_process
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import run_metrics, simulate
 from domains import domain_ids
+from subprocs import stop_when_ready
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
 _domains = domain_ids(0, 20)
+_signal_domains = domain_ids(86, 4)  # the signal tests: boom_graph in a child process
 
 
 def _graph(controller: str = "arc", duration_s: float = 2.0,
@@ -168,7 +177,18 @@ def test_lost_commands_are_counted_and_the_valve_is_held_at_zero() -> None:
     g = Graph(CONFIG, {"plant_sim": {"scenario": str(TC1), "duration_s": 0.05,
                                      "lockstep_timeout_s": 0.01}}, domain_id=next(_domains))
     try:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
         plant = g.plant
+        reports: list[tuple[int, str, dict[str, str]]] = []
+        probe = rclpy.create_node("diagnostics_probe", context=g.context)
+        def on_diag(msg: DiagnosticArray) -> None:
+            reports.extend((int.from_bytes(st.level, "little"), st.message,
+                            {kv.key: kv.value for kv in st.values})
+                           for st in msg.status if st.name == "plant_sim: lockstep")
+
+        probe.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+        g.executor.add_node(probe)
         g.spin_until(lambda: plant.rig.k >= 20)
         # the valve driver stops answering: every later period times out
         g.executor.remove_node(g.nodes["valve_driver"])
@@ -176,6 +196,17 @@ def test_lost_commands_are_counted_and_the_valve_is_held_at_zero() -> None:
         assert plant.finished
         assert plant.lost > 0
         assert plant.metrics()["lost_commands"] == plant.lost
+        # each lost period is reported when it is lost, not only at the end of the run
+        for _ in range(10_000):  # bounded; spin_until stops at once: the plant finished
+            if len(reports) >= plant.lost + 1:
+                break
+            g.executor.spin_once(timeout_sec=0.01)
+        lost_reports = [r for r in reports if "lost," in r[1]]
+        assert [int(r[2]["lost_periods"]) for r in lost_reports] == list(
+            range(1, plant.lost + 1))
+        assert all(r[0] == int.from_bytes(DiagnosticStatus.WARN, "little")
+                   for r in lost_reports)
+        assert reports[-1][1] == f"run finished, {plant.lost} lost periods"
         u = plant.valve_trace
         # the period after each lost one is applied with 0 V
         assert all(v == 0.0 for v in u[-plant.lost + 1:])
@@ -188,7 +219,10 @@ def test_realtime_mode_runs_on_the_wall_clock() -> None:
                        mode="realtime")
     assert m["mode"] == "realtime"
     assert m["periods"] == 400
-    assert "tick_lateness_p99_us" in m and m["missed_deadlines"] >= 0
+    # on the wall-clock timer 400 periods take at least 399 of them (missed ticks: longer);
+    # lockstep would run the 0.2 s in far less
+    assert m["loop_wall_s"] >= 399 * 0.0005
+    assert m["tick_lateness_p50_us"] <= m["tick_lateness_p99_us"] <= m["tick_lateness_max_us"]
     assert 0 <= m["late_commands"] <= m["periods"]
     assert 0.0 <= m["late_command_fraction"] <= 1.0
     assert np.isfinite(m["Me_deg"])
@@ -231,7 +265,8 @@ def test_switch_to_passive_and_gain_change_alone_are_bumpless() -> None:
     assert abs(u[-1]) < 0.05 * max(abs(u[1990]), 1e-3) + 1e-9  # decayed to 0 V
 
 
-def test_processes_bring_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> None:
+def test_processes_bring_up_exits_non_zero_when_a_node_dies(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     from boom_plant_sim.ros_graph import main
 
     for f in ("roll_estimator", "controller", "valve_driver", "plant_sim"):
@@ -243,6 +278,9 @@ def test_processes_bring_up_exits_non_zero_when_a_node_dies(tmp_path: Path) -> N
     code = main(["run", "--scenario", str(TC1), "--duration-s", "0.5", "--processes",
                  "--config-dir", str(tmp_path), "--domain-id", str(next(_domains))])
     assert code == 1
+    # the supervisor saw the setpoint die (not the plant giving up on a silent chain)
+    err = capfd.readouterr().err
+    assert "boom_graph: error: node setpoint exited with status 2" in err
 
 
 def test_cpus_option_pins_the_run_and_refuses_what_is_not_a_cpu_here(
@@ -261,3 +299,47 @@ def test_cpus_option_pins_the_run_and_refuses_what_is_not_a_cpu_here(
         assert os.sched_getaffinity(0) == {cpu}
     finally:
         os.sched_setaffinity(0, saved)
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["one-process", "processes"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_record_run_stopped_by_a_signal_leaves_a_closed_complete_bag(
+        tmp_path: Path, sig: int, processes: bool) -> None:
+    """boom_graph run --record, stopped mid-run: exit 128+signal, the bag closed and readable,
+    every message the recorder counted in it (issue 4: nothing received is lost)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosbags.rosbag2 import Reader
+
+    domain = next(_signal_domains)
+    bag = tmp_path / "run"
+    env = dict(os.environ)
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    cmd = [sys.executable, "-m", "boom_plant_sim.ros_graph", "run", "--scenario", str(TC1),
+           "--duration-s", "60", "--record", str(bag), "--domain-id", str(domain),
+           *(["--processes"] if processes else [])]
+    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    status: dict[str, str] = {}
+
+    def on_status(msg: DiagnosticArray) -> None:
+        status.update({kv.key: kv.value for kv in msg.status[0].values})
+
+    def ready(probe: Any) -> Callable[[], bool]:
+        probe.create_subscription(DiagnosticArray, "/recorder/status", on_status, 10)
+        return lambda: int(status.get("received", "0")) >= 2000
+
+    _, err = stop_when_ready(proc, domain, ready, sig, max_spins=6000)  # up to 10 min
+    assert proc.returncode == 128 + sig, err
+    assert f"boom_graph: interrupted ({signal.Signals(sig).name})" in err
+    assert (bag / "metadata.yaml").is_file(), err
+    m = re.search(r"recorder: \S+: (\d+) messages on (\d+) topics; no message reported lost",
+                  err)
+    assert m, err
+    reader = Reader(bag)
+    reader.open()
+    try:
+        read = sum(1 for _ in reader.messages())
+        counted = sum(c.msgcount for c in reader.connections)
+    finally:
+        reader.close()
+    assert read == counted == int(m.group(1)) >= 2000

@@ -199,6 +199,43 @@ def test_valid_inputs_drive_the_valve_and_invalid_roll_holds(bench: Bench) -> No
         "rejected.roll.invalid"] == 1
 
 
+def test_reset_service_restarts_theta_hat_also_with_a_gain_set_in_the_same_period() -> None:
+    """~/reset (std_srvs/Trigger), then a gain change before the next period: θ̂ restarts
+    from nominal all the same (the gain change used to cancel the pending reset)."""
+    from std_srvs.srv import Trigger
+
+    b = Bench()
+    try:
+        for k in range(1, 1201):
+            cmd = b.period(k * DT_NS, y_m=0.002 * math.sin(k * 0.01), roll_rad=0.02)
+            assert cmd is not None and cmd.enabled
+        moved = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
+        c = ArcConfig()
+        nominal = [min(max(x, lo), hi) for x, lo, hi in zip(
+            c.theta_nominal(), c.theta_min, c.theta_max, strict=True)]
+
+        def dist(theta: list[float]) -> float:
+            return sum(abs(x - n) / (hi - lo) for x, n, lo, hi in zip(
+                theta, nominal, c.theta_min, c.theta_max, strict=True))
+
+        assert dist(moved) > 0.1
+        resp = b.controller._on_reset(Trigger.Request(), Trigger.Response())
+        assert resp.success and "restarts at the next period" in resp.message
+        k1 = b.controller.values["arc.k1"]
+        assert b.controller.set_parameters([Parameter("arc.k1", value=1.5 * k1)])[0].successful
+        assert cmd is not None
+        u_before = cmd.voltage_v  # period 1200's
+        cmd = b.period(1201 * DT_NS, y_m=0.002 * math.sin(12.01), roll_rad=0.02)
+        assert cmd is not None and cmd.enabled
+        th = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
+        # one adaptation step from nominal (0.05 here), against 0.77 learned; a cancelled
+        # reset would keep the learned values
+        assert dist(th) < 0.1 * dist(moved), (dist(th), dist(moved))
+        assert abs(cmd.voltage_v - u_before) < 0.6  # bumpless: the hand-over offset
+    finally:
+        b.close()
+
+
 def test_backward_clock_jump_resets_theta_hat_and_the_nodes_go_on() -> None:
     """/clock forward to 1 s, then back to 0.1 s (a bag that loops): θ̂ back to nominal."""
     b = Bench()

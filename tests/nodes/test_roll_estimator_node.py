@@ -6,6 +6,7 @@ No launch: an own rclpy.Context per test, discovery limited to the process
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from collections.abc import Callable, Iterator
@@ -456,3 +457,121 @@ def test_repeated_period_republishes_the_cached_estimate(harness: Harness) -> No
     assert harness.node.estimator.periods == 1 and harness.node.pairer.repeats == 2
     harness.send(Time(sec=2), 0.5, 0.7)
     assert harness.wait_rolls(4)[3].roll_rad < 0.0
+
+
+# --- backward clock jump (a looping replay) ------------------------------------------------------
+
+LOOP_T0_NS = 1_000_000_000
+LOOP_DT_NS = 2_500_000  # 16 periods: the pass spans 37.5 ms, beyond the 20 ms tolerance
+
+
+def ns_time(t_ns: int) -> Time:
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def clock_to(h: Harness, pub: Any, t_ns: int) -> None:
+    """/clock to t_ns, spun until the node reads it (published again until discovered)."""
+
+    def there() -> bool:
+        if h.node.get_clock().now().nanoseconds == t_ns:
+            return True
+        pub.publish(Clock(clock=ns_time(t_ns)))
+        return False
+
+    assert spin_until(h.executor, there), (h.node.get_clock().now().nanoseconds, t_ns)
+
+
+def loop_pass(h: Harness, pub: Any) -> list[RollEstimate]:
+    """One pass of a replayed bag: /clock, then both sensors, period by period.
+
+    Exercises what keeps time in the estimator: the rate (finite difference), single-sensor
+    mode (the centre height's age: right without a reading, then a left SPIKE), the spike
+    test's last good reading; the pass ends 60 mm and 30 mm away from where it starts (a
+    SPIKE at the start of the next pass if the last good readings were kept).
+    """
+    start = len(h.rolls)
+    for k in range(16):
+        t_ns = LOOP_T0_NS + k * LOOP_DT_NS
+        clock_to(h, pub, t_ns)
+        left = 0.60 + 0.004 * k + (0.2 if k == 9 else 0.0)
+        right = math.nan if k in (5, 6) else 0.55 - 0.002 * k
+        h.send(ns_time(t_ns), left, right, right_first=k % 2 == 1)
+        h.wait_rolls(start + k + 1)
+    out = h.rolls[start:]
+    assert [stamp_ns_of(r) for r in out] == [LOOP_T0_NS + k * LOOP_DT_NS for k in range(16)]
+    return out
+
+
+def stamp_ns_of(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def diag_value(h: Harness, key: str) -> list[str]:
+    return [kv.value for d in h.diags for s in d.status if s.name == "roll_estimator: roll "
+            "estimate" for kv in s.values if kv.key == key]
+
+
+def reported(h: Harness, jumps: str) -> bool:
+    return jumps in diag_value(h, "time_jumps")
+
+
+def test_backward_clock_jump_restarts_the_estimates_of_a_looped_replay(harness: Harness) -> None:
+    """/clock back to the start and the same stamps again (replay loop:=true): every pass
+    publishes the same estimates as the first (pairing, sensor health, rate and single-sensor
+    state restarted; without the reset no estimate would come after the first pass)."""
+    h = harness
+    pub = h.io.create_publisher(Clock, "/clock", 10)
+    first = loop_pass(h, pub)
+    states = [(list(r.sensor_status), r.valid, r.held_for_s > 0.0) for r in first]
+    assert [s for s, _, _ in states][5:7] == [[0, NO_READING]] * 2
+    assert states[9][0] == [5, 0]  # the left SPIKE: single-sensor mode on the right
+    assert all(r.valid for r in first) and first[1].roll_rate_rad_s != 0.0
+    assert diag_value(h, "time_jumps") and set(diag_value(h, "time_jumps")) == {"0"}
+    for loop in (1, 2):
+        n_diags = len(h.diags)
+        clock_to(h, pub, LOOP_T0_NS)  # back 37.5 ms
+        again = loop_pass(h, pub)
+        assert again == first, loop
+        assert h.node.time_jumps == loop
+        assert h.node.estimator.periods == 16 * (loop + 1)  # counts go on over the jumps
+        # reported at the first period after the jump (the estimate's state starts again)
+        assert spin_until(h.executor, functools.partial(reported, h, str(loop)))
+        assert h.diags[n_diags].header.stamp == ns_time(LOOP_T0_NS)
+
+
+def test_messages_from_before_a_backward_jump_are_not_paired_after_it(harness: Harness) -> None:
+    """A looped replay: messages of the old pass still queued when /clock went back (stamped
+    37.5 ms ahead of the clock now) are dropped instead of completing a period that would
+    make the pairer drop the whole new pass."""
+    h = harness
+    pub = h.io.create_publisher(Clock, "/clock", 10)
+    first = loop_pass(h, pub)
+    clock_to(h, pub, LOOP_T0_NS)
+    h.send(ns_time(LOOP_T0_NS + 15 * LOOP_DT_NS), 0.66, 0.52)  # the old pass's last period
+    again = loop_pass(h, pub)
+    assert again == first
+    assert h.node.time_jumps == 1 and h.node.dropped_after_jump == 2
+
+
+def test_small_backward_clock_step_within_the_tolerance_does_not_reset(harness: Harness) -> None:
+    """/clock back by 5 ms (within stamp_future_tolerance_s, 20 ms) and a reordered message:
+    not a jump. The pairing keeps its last period (the old stamp is dropped, as without any
+    clock step) and the rate goes on from the previous roll."""
+    h = harness
+    pub = h.io.create_publisher(Clock, "/clock", 10)
+    t = [LOOP_T0_NS + k * LOOP_DT_NS for k in range(5)]
+    for k in range(4):
+        clock_to(h, pub, t[k])
+        h.send(ns_time(t[k]), 0.60 + 0.001 * k, 0.55)
+    rolls = h.wait_rolls(4)
+    dropped = h.node.pairer.dropped
+    clock_to(h, pub, t[3] - 5_000_000)  # 5 ms back
+    h.send(ns_time(t[2]), 0.7, 0.4)  # reordered: an older stamp again
+    h.send(ns_time(t[4]), 0.604, 0.55)  # 2.5 ms ahead of the clock: tolerated
+    last = h.wait_rolls(5)[4]
+    assert len(h.rolls) == 5 and stamp_ns_of(last) == t[4]
+    assert h.node.pairer.dropped == dropped + 2
+    assert last.valid and list(last.sensor_status) == [0, 0]
+    expected = (last.roll_rad - rolls[3].roll_rad) / (LOOP_DT_NS * 1e-9)
+    assert last.roll_rate_rad_s == pytest.approx(expected, rel=1e-12) and expected != 0.0
+    assert h.node.time_jumps == 0

@@ -26,6 +26,8 @@ from boom_sensors.ros_params import (
     descriptor_for,
     diagnostics_message,
     param_values,
+    params_files_of,
+    register_params_files,
     run_node,
 )
 from boom_sensors.schema import Param, Schema, greater_than
@@ -133,15 +135,36 @@ def test_cross_check_and_parameter_overrides(ctx: Context) -> None:
         ToyNode(context=ctx, parameter_overrides=[Parameter("hi_m", value=-2.0)])
 
 
-def test_unknown_names_in_a_params_file_are_ignored_not_fatal(
+def test_unknown_names_outside_the_nodes_own_section_are_ignored_not_fatal(
     ctx: Context, tmp_path: Path
 ) -> None:
-    path = params_file(tmp_path, "gian: 3.0")
+    # a /** section may hold parameters of several nodes: not this node's to refuse
+    path = params_file(tmp_path, "gian: 3.0", node="/**")
+    register_params_files(ctx, [path])
     n = ToyNode(context=ctx, cli_args=["--ros-args", "--params-file", path])
     try:
         assert n.values["gain"] == 2.0
     finally:
         n.destroy_node()
+
+
+def test_unknown_name_in_the_nodes_own_section_is_refused_with_a_suggestion(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    path = params_file(tmp_path, "gian: 3.0\nmode: b")
+    code = run_node(ToyNode, ["toy", "--ros-args", "--params-file", path], context=Context())
+    assert code == 2
+    (line,) = capfd.readouterr().err.strip().splitlines()
+    assert line.startswith(f"toy: invalid parameters: toy.gian = 3.0 (in {path}, section toy): "
+                           "not a parameter of toy (did you mean gain?); its parameters: "), line
+    assert "gain" in line.split("its parameters: ")[1]
+
+
+def test_params_files_of_reads_only_the_ros_arguments() -> None:
+    args = ["exe", "--params-file", "not_ros.yaml", "--ros-args", "-p", "a:=1",
+            "--params-file", "a.yaml", "--", "--params-file", "app.yaml", "--ros-args",
+            "--params-file", "b.yaml"]
+    assert [str(p) for p in params_files_of(args)] == ["a.yaml", "b.yaml"]
 
 
 # --- run time ------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 """Replay: the schedule (rate, offset, loop with a clean backward /clock jump, topic filter),
-the replay node end to end, refusal of bags with unknown or mismatched types, and the replay
+the replay node end to end, refusal of bags with unknown or mismatched types (on the selected
+topics only; tests/tools/foreign_bags.py makes those bags), and the replay
 test: a recorded lockstep run replayed through the controller chain gives the recorded valve
 commands bit for bit; another controller or parameter gives a comparison report.
 """
@@ -16,8 +17,6 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosbags.rosbag2 import Writer
-from rosbags.rosbag2.enums import StoragePlugin
 from rosgraph_msgs.msg import Clock
 
 from boom_msgs.msg import ValveCommand
@@ -29,6 +28,7 @@ from boom_tools.replay_node import ReplayNode
 from boom_tools.replay_test import write_report
 from boom_tools.ros_replay_test import run_replay_test
 from domains import domain_ids
+from tools.foreign_bags import OLD_VALVE, UNKNOWN_REFUSAL, UNKNOWN_TOPIC, foreign_bag
 
 ROOT = Path(__file__).resolve().parents[2]
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
@@ -159,21 +159,8 @@ def test_other_controller_and_gain_give_a_comparison_report(recorded: Path,
 # --- refusal of foreign bags -----------------------------------------------------------------
 
 
-def _foreign_bag(path: Path, topic: str, msgtype: str, msgdef: str, digest: str) -> Path:
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conn = w.add_connection(topic, msgtype, msgdef=msgdef, rihs01=digest)
-        w.write(conn, 1, b"\0\1\0\0" + bytes(16))
-    return path
-
-
-OLD_VALVE = "std_msgs/Header header\nfloat64 voltage_v\n" + "=" * 80 + \
-    "\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n" + "=" * 80 + \
-    "\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"
-
-
 @pytest.mark.parametrize(("topic", "msgtype", "msgdef", "digest", "expected"), [
-    ("/other/thing", "other_msgs/msg/Thing", "float64 x\n", "RIHS01_" + "0" * 64,
-     "topic /other/thing has type other_msgs/msg/Thing, which this stack does not know"),
+    (*UNKNOWN_TOPIC, UNKNOWN_REFUSAL),
     ("/boom/roll", "std_msgs/msg/Float64", "float64 data\n", "RIHS01_" + "1" * 64,
      "topic /boom/roll has type std_msgs/msg/Float64 in the bag, but this stack uses "
      "boom_msgs/msg/RollEstimate"),
@@ -184,13 +171,40 @@ def test_bag_with_unknown_or_mismatched_types_is_refused(
     tmp_path: Path, topic: str, msgtype: str, msgdef: str, digest: str, expected: str,
     ctx: Any,
 ) -> None:
-    bag = _foreign_bag(tmp_path / "foreign", topic, msgtype, msgdef, digest)
+    bag = foreign_bag(tmp_path / "foreign", topic, msgtype, msgdef, digest)
     problems = check_bag_types(bag)
     assert len(problems) == 1 and problems[0].startswith(expected), problems
     with pytest.raises(BagError, match="refused: " + expected.split(" type")[0]):
         run_replay_test(bag, "setpoint")
     with pytest.raises(ParameterError, match=expected.split(",")[0][:40]):
         ReplayNode(context=ctx, parameter_overrides=[Parameter("bag", value=str(bag))])
+
+
+def test_foreign_topic_filtered_out_is_replayed_and_refused_when_selected(
+    recorded: Path, tmp_path: Path, ctx: Any,
+) -> None:
+    """Only the selected topics are checked: a foreign topic the filter leaves out does not
+    refuse the bag; selected (by name or by 'all') it does, naming the topic and the type."""
+    bag = foreign_bag(tmp_path / "mixed", *UNKNOWN_TOPIC, base=recorded)
+    assert check_bag_types(bag) == [UNKNOWN_REFUSAL]
+    assert check_bag_types(bag, topics=["/boom/valve/command"]) == []
+    wanted = [m.data for m in read_messages(recorded, ["/boom/valve/command"])]
+    node = ReplayNode(context=ctx, parameter_overrides=[
+        Parameter("bag", value=str(bag)), Parameter("topics", value="/boom/valve/command"),
+        Parameter("rate", value=20.0), Parameter("start_delay_s", value=0.0)])
+    try:
+        assert set(node.pubs) == {"/boom/valve/command"}
+        assert [m.data for m in node.player.messages] == wanted
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(node)
+        _spin_until(ex, lambda: node.finished, max_spins=100_000)
+        assert node.published == len(wanted)
+    finally:
+        node.destroy_node()
+    for topics in ("/boom/valve/command /other/thing", "all"):
+        with pytest.raises(ParameterError, match="refused: " + UNKNOWN_REFUSAL):
+            ReplayNode(context=ctx, parameter_overrides=[
+                Parameter("bag", value=str(bag)), Parameter("topics", value=topics)])
 
 
 # --- the node end to end ---------------------------------------------------------------------

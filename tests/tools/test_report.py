@@ -1,5 +1,6 @@
 """boom-report: a simulator run through a bag gives the simulator's indices; the report has
-every file, a self-contained HTML page, and bad input exits 2 with one line."""
+every file, a self-contained HTML page, and bad input exits 2 with one line: a bag with a wrong
+type on a topic the report reads is refused, a foreign topic it does not read is ignored."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from boom_plant_sim.simulate import run_metrics, simulate
 from boom_tools.report import index_rows
 from boom_tools.report_cli import main
 from boom_tools.traces import STATUS_EVERY, TraceError, from_bag, from_simulation, write_bag
+from tools.foreign_bags import OLD_VALVE, UNKNOWN_TOPIC, foreign_bag
 
 ROOT = Path(__file__).resolve().parents[2]
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
@@ -121,6 +123,47 @@ def test_bad_input_exits_2_with_one_line_and_no_output(
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("boom-report: error: ") and words in line
     assert [p.name for p in tmp_path.iterdir()] == []
+
+
+@pytest.mark.parametrize("command", ["report", "to-rrd"])
+@pytest.mark.parametrize(("topic", "msgtype", "msgdef", "words"), [
+    ("/boom/roll", "std_msgs/msg/Float64", "float64 data\n",
+     "topic /boom/roll has type std_msgs/msg/Float64 in the bag, but this stack uses "
+     "boom_msgs/msg/RollEstimate on it"),
+    ("/boom/valve/applied", "boom_msgs/msg/ValveCommand", OLD_VALVE,
+     "topic /boom/valve/applied type boom_msgs/msg/ValveCommand: the bag's definition differs"),
+])
+def test_bag_with_a_wrong_type_on_a_read_topic_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    command: str, topic: str, msgtype: str, msgdef: str, words: str,
+) -> None:
+    """A bag from another source: one error line naming the topic and the type, exit 2."""
+    bag = foreign_bag(tmp_path / "foreign", topic, msgtype, msgdef, "RIHS01_" + "1" * 64)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    out = "X.rrd" if command == "to-rrd" else "X"
+    assert main([command, str(bag), "--out", out]) == 2
+    captured = capsys.readouterr()
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith(f"boom-report: error: {bag}: refused: {words}"), line
+    assert "Traceback" not in captured.err and captured.out == ""
+    assert list(work.iterdir()) == []
+
+
+def test_bag_with_an_unrelated_foreign_topic_gives_the_report(
+    runs: dict[str, tuple[Path, dict[str, Any]]], tmp_path: Path,
+) -> None:
+    """A topic the report does not read, of a type this stack does not know, is ignored."""
+    base = runs["arc"][0]
+    bag = foreign_bag(tmp_path / "extra", *UNKNOWN_TOPIC, base=base)
+    out = tmp_path / "rep"
+    assert main(["report", str(bag), "--window-s", "1", "--out", str(out)]) == 0
+    (row,) = json.loads((out / "indices.json").read_text())
+    (direct,) = index_rows([from_bag(base)], 1.0)
+    assert (row["controller"], row["Me_deg"]) == ("arc", direct.Me_deg)
+    assert main(["to-rrd", str(bag), "--out", str(tmp_path / "extra.rrd")]) == 0
+    assert (tmp_path / "extra.rrd").stat().st_size > 0
 
 
 def test_trace_without_roll_is_refused(tmp_path: Path) -> None:

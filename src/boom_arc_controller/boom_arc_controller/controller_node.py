@@ -66,6 +66,7 @@ from .valve_driver_node import valve_command_msg
 __all__ = ["SCHEMA", "ControllerNode", "main", "supervisor_config"]
 
 _A = ArcConfig()
+_THETA_UNITS = "1/s, m/s², m/s², m³/(s·Pa)"  # of B/m, A_f/m, d_n, C_t (docs/ARC.md)
 _P = PiConfig()
 _O = VelocityObserver()
 
@@ -113,12 +114,13 @@ SCHEMA = Schema(
         Param("arc.k3s1", _A.k3s1, "ARC pressure-error proportional gain", unit="1/s",
               exclusive_min=True, min=0.0, max=1e4),
         Param("arc.k3s2", _A.k3s2, "ARC pressure-error robust gain", unit="1/s", min=0.0, max=1e4),
-        Param("arc.gamma", _A.gamma, "adaptation rates Γ for θ = [B/m, A_f/m, d_n, C_t]",
-              unit="per θ", min=0.0, max=1e9, length=4),
-        Param("arc.theta_min", _A.theta_min, "projection lower bounds of θ", unit="per θ",
-              min=-1e9, max=1e9, length=4),
-        Param("arc.theta_max", _A.theta_max, "projection upper bounds of θ", unit="per θ",
-              min=-1e9, max=1e9, length=4),
+        Param("arc.gamma", _A.gamma, "adaptation rates Γ for θ = [B/m, A_f/m, d_n, C_t] "
+              "(dθ̂_i/dt = Γ_i τ_i, τ the adaptation function, docs/ARC.md)",
+              unit="θ_i/(s·τ_i)", min=0.0, max=1e9, length=4),
+        Param("arc.theta_min", _A.theta_min, "projection lower bounds of θ = [B/m, A_f/m, "
+              "d_n, C_t]", unit=_THETA_UNITS, min=-1e9, max=1e9, length=4),
+        Param("arc.theta_max", _A.theta_max, "projection upper bounds of θ = [B/m, A_f/m, "
+              "d_n, C_t]", unit=_THETA_UNITS, min=-1e9, max=1e9, length=4),
         Param("observer.bandwidth_hz", _O.bandwidth_hz, "velocity observer bandwidth",
               unit="Hz", exclusive_min=True, min=0.0, max=500.0),
         Param("setpoint_timeout_s", 0.005, "hold when no good /boom/cylinder/setpoint for this "
@@ -412,8 +414,9 @@ class ControllerNode(Node):
         msg = ControllerStatus()
         msg.header.stamp = stamp
         msg.controller = st["controller"]
-        msg.mode = ("monitor" if h.reason == VALVE_NOT_APPLIED else "hold") if h.holding \
-            else "active"
+        msg.mode = ((ControllerStatus.MODE_MONITOR if h.reason == VALVE_NOT_APPLIED
+                     else ControllerStatus.MODE_HOLD) if h.holding
+                    else ControllerStatus.MODE_ACTIVE)
         msg.z1_m = float(st.get("z1_m", 0.0))
         msg.z2_m_s = float(st.get("z2_m_s", 0.0))
         msg.z3 = float(st.get("z3_m_s2", 0.0))

@@ -74,9 +74,12 @@ class ControllerSupervisor:
         return make_controller(cfg.controller, self.dt_s, SCALAR_OPS, 0.0, arc=cfg.arc, pi=cfg.pi)
 
     def request(self, config: SupervisorConfig) -> None:
-        """Apply a new configuration at the next step (bumplessly)."""
+        """Apply a new configuration at the next step (bumplessly).
+
+        A `reset` requested before that step still happens: θ̂ then restarts from the new
+        configuration's nominal values.
+        """
         self._pending = config
-        self._reset_pending = False
 
     def reset(self) -> None:
         """Restart the active law at the next step (bumpless, like a switch).
@@ -144,11 +147,10 @@ class ControllerSupervisor:
             else:
                 u_old = self.controller.step(sp, y_m, v_hat, p_load_pa) + self._offset
             if switching:
-                keep_arc = (
-                    cfg.controller == self.config.controller == "arc"
-                    and cfg.arc.gamma == self.config.arc.gamma
-                    and not self._reset_pending
-                )
+                # a change of gains, adaptation rates or θ bounds keeps θ̂ (the next
+                # step's projection brings it into new bounds); a switch or a reset does not
+                keep_arc = (cfg.controller == self.config.controller == "arc"
+                            and not self._reset_pending)
                 self._reset_pending = False
                 new = self._make(cfg)
                 if keep_arc:  # a gain change keeps what the adaptation has learned

@@ -45,7 +45,7 @@ from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
-from boom_sensors.schema import Param, Schema
+from boom_sensors.schema import Param, Schema, greater_than
 
 from .metrics import indices, window_mask
 from .plant import PlantParams
@@ -79,6 +79,9 @@ SCHEMA = Schema(
         Param("truth_every", 1, "publish /sim/truth every N periods", min=1, max=100000),
         Param("platform_every", 20, "publish /platform/motion every N periods", min=1,
               max=100000),
+        Param("diagnostics_every_periods", 2000, "publish the run's status (periods, lost "
+              "lockstep periods) on /diagnostics every N periods, and at every lost period "
+              "and at the end", min=1, max=1_000_000_000),
         view_rate_param("/sim/truth and /boom/cylinder/state"),
         Param("metrics_out", "", "write the run's metrics.json here when the run ends "
               "('' = don't)", read_only=True),
@@ -87,10 +90,7 @@ SCHEMA = Schema(
         Param("right_position_m", -13.0, "lateral position of the right height sensor",
               unit="m", min=-50.0, max=50.0, read_only=True),
     ),
-    cross_checks=(
-        lambda v: None if v["left_position_m"] > v["right_position_m"]
-        else "left_position_m must be greater than right_position_m (+y is left)",
-    ),
+    cross_checks=(greater_than("left_position_m", "right_position_m", "+y is left"),),
 )
 
 RELIABLE = SUBSCRIBE_QOS
@@ -280,7 +280,10 @@ class PlantSimNode(Node):
         self.u_hold = u_next
         if self.rig.done:
             self._end()
-        elif self.values["mode"] == "lockstep":
+            return
+        if len(self._errs) % self.values["diagnostics_every_periods"] == 0:
+            self._publish_status("running")
+        if self.values["mode"] == "lockstep":
             self._publish_sample()
 
     def _record(self, m: Any, u_now: float) -> None:
@@ -346,6 +349,7 @@ class PlantSimNode(Node):
                 f"command for t = {self._current.k * self.dt:.4f} s lost after "
                 f"{self.values['lockstep_timeout_s']} s; valve held at 0 V ({self.lost} lost)"
             )
+            self._publish_status(f"period at t = {self._current.k * self.dt:.4f} s lost")
             self._finish_period(0.0)
 
     # --- realtime
@@ -404,18 +408,22 @@ class PlantSimNode(Node):
         """True roll to target of each period so far (rad)."""
         return list(self._errs)
 
-    def _end(self) -> None:
-        self.finished = True
+    def _publish_status(self, what: str) -> None:
+        """The run's status on /diagnostics: WARN once a lockstep period was lost."""
         status = DiagnosticStatus(
             level=DiagnosticStatus.OK if self.lost == 0 else DiagnosticStatus.WARN,
-            name="plant_sim: lockstep", hardware_id="simulated rig",
-            message=f"run finished, {self.lost} lost periods",
+            name=f"plant_sim: {self.values['mode']}", hardware_id="simulated rig",
+            message=f"{what}, {self.lost} lost periods",
             values=[KeyValue(key="lost_periods", value=str(self.lost)),
                     KeyValue(key="periods", value=str(len(self._errs)))],
         )
         diag = DiagnosticArray(status=[status])
         diag.header.stamp = time_msg(len(self._errs) * self.dt)
         self.pub_diag.publish(diag)
+
+    def _end(self) -> None:
+        self.finished = True
+        self._publish_status("run finished")
         out = self.values["metrics_out"]
         if out:
             Path(out).parent.mkdir(parents=True, exist_ok=True)

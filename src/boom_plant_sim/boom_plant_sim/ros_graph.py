@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from boom_arc_controller.controllers import CONTROLLER_NAMES
 
@@ -52,6 +53,19 @@ NODES = (
     ("valve_driver", "boom_arc_controller.valve_driver_node", "ValveDriverNode"),
     ("plant_sim", "boom_plant_sim.plant_sim_node", "PlantSimNode"),
 )
+
+
+_SIGNALLED: list[int] = []
+"""SIGINT/SIGTERM that `main` received; the run loops stop at their next turn (`_stop_check`).
+
+A handler that only notes the signal, so that no KeyboardInterrupt lands in the middle of a
+callback (a bag write), and SIGTERM stops a run as Ctrl-C does: the loop ends, the graph is
+closed, the recorder takes what is queued and closes its bag (tests/graph/test_graph.py)."""
+
+
+def _stop_check() -> None:
+    if _SIGNALLED:
+        raise KeyboardInterrupt
 
 
 STANDBY_NODES = (
@@ -133,14 +147,19 @@ class Graph:
         from rclpy.parameter import Parameter
 
         from boom_sensors.ros_intra import BusExecutor
-        from boom_sensors.ros_params import reduce_timer_slack
+        from boom_sensors.ros_params import reduce_timer_slack, register_params_files
 
         # as every node's own main does: the 50 us default slack lengthens each short wait of
         # the executor (and of the DDS threads started below, which inherit it); measured
         # here, real time at 2 kHz in one process: tick lateness p50 166 -> 106 us
         reduce_timer_slack()
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        # no rclpy signal handlers: they would shut the context down on Ctrl-C before the
+        # recorder took what DDS still holds for it; boom_graph's main stops the run itself
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        # a name in a node's own section of its config file that the node lacks is refused
+        register_params_files(self.context, sorted(config_dir.glob("*.yaml")))
         self.nodes: dict[str, Any] = {}
         self.recorder: Any = None
         # the executor first, each node added as it is made: the plant publishes its first
@@ -251,6 +270,7 @@ def run_in_process(
             if time.perf_counter() - start > limit:
                 raise RuntimeError(f"the graph run exceeded its {limit:.0f} s wall-time bound")
             graph.executor.spin_once(timeout_sec=0.1)
+            _stop_check()
             if progress and time.perf_counter() - last > 0.5:
                 last = time.perf_counter()
                 sys.stderr.write(
@@ -317,12 +337,15 @@ def run_in_processes(
             plant = procs["plant_sim"]
             rss: dict[str, float] = {}
             while plant.poll() is None:
+                _stop_check()  # first: on Ctrl-C the nodes get the signal and exit too
                 for name, p in procs.items():
                     if p.poll() is None:
                         rss[name] = max(rss.get(name, 0.0), _rss_mb(p.pid))
                     if name not in ("plant_sim", "recorder") and p.poll() is not None:
+                        _stop_check()  # a node that ended on the same Ctrl-C: not a death
                         raise RuntimeError(f"node {name} exited with status {p.returncode}")
                 time.sleep(0.2)  # supervising child processes, not synchronising data
+            _stop_check()
             if plant.returncode != 0:
                 raise RuntimeError(f"node plant_sim exited with status {plant.returncode}")
             result = json.loads(Path(out).read_text())
@@ -410,6 +433,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("boom_graph: error: --record-topics needs --record BAG", file=sys.stderr)
         return 2
     rows = []
+    previous = {s: signal.signal(s, lambda signum, _frame: _SIGNALLED.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for c in controllers:
             out = str(Path(args.out) / f"{c}.json") if args.out else ""
@@ -425,11 +450,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             m["controller"] = c
             rows.append(m)
     except KeyboardInterrupt:
-        print("\nboom_graph: interrupted", file=sys.stderr)
-        return 130
+        sig = _SIGNALLED[0] if _SIGNALLED else signal.SIGINT
+        print(f"\nboom_graph: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
+        return 128 + sig
     except (RuntimeError, ValueError) as exc:
         print(f"boom_graph: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        _SIGNALLED.clear()
     w = rows[0]["window_s"]
     print(f"scenario {Path(args.scenario).stem} through the node graph ({args.mode}, "
           f"{'one process per node' if args.processes else 'one process'}): indices over "

@@ -21,6 +21,18 @@ and whenever a sensor's class or the estimate's state changes (both counted in p
 lockstep runs stay deterministic).
 
 Lockstep start-up: a repeat of the last completed period republishes the cached estimate.
+
+Backward clock jump (a replayed bag that loops: /clock goes back to the start and the same
+stamps come again): the clock is read at every message; when it is behind the latest time read
+by more than ``stamp_future_tolerance_s`` (a smaller step is a clock offset the stamp checks
+tolerate anyway: not a jump), or rcl reported such a step, the node restarts what keeps time
+before it takes the message: the pairing (which would drop every stamp at or below its last
+period), the sensor health and estimate state (last good readings and their stamps, stuck and
+spike references, rate, centre height, hold) and the cached estimate. The same inputs then give
+the same estimates as the first pass. Counts go on; ``time_jumps`` is counted on /diagnostics
+and one warning logged per jump. Until the clock is back where it jumped from, a message
+stamped more than the tolerance ahead of it is left over from before the jump and dropped
+(``dropped_after_jump``) instead of completing an old period.
 """
 
 from __future__ import annotations
@@ -31,7 +43,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Range
 
@@ -194,6 +207,42 @@ def raw_reading(msg: Any, expected_frame: str) -> RawReading:
                       msg.header.frame_id == expected_frame, stamp_ns(msg))
 
 
+class _ClockJumpWatch:
+    """Notices the node clock going back by more than a tolerance (a looping replay).
+
+    The equivalent of boom_arc_controller's ``ros_time.JumpWatchedClock`` and
+    ``guard.BackwardJump`` (boom_sensors cannot import them: boom_arc_controller depends on
+    boom_sensors), with the tolerance passed at each reading: rcl's jump callback (called
+    inside the /clock subscription, for every backward step of ROS time) keeps the largest
+    step back, and every reading is compared with the latest time read (for a clock whose
+    callback does not fire: not yet ROS time, the system clock).
+    """
+
+    def __init__(self, clock: Clock) -> None:
+        self._get_now = clock.handle.get_now  # clock.now() without its Time object
+        self._latest_ns: int | None = None
+        self._back_ns = 0
+        self._handle = clock.create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_jump)
+
+    def _on_jump(self, jump: TimeJump) -> None:
+        self._back_ns = max(self._back_ns, -int(jump.delta.nanoseconds))
+
+    def read(self, tolerance_ns: int) -> tuple[int, int | None]:
+        """(now in ns, the latest time before a backward jump beyond tolerance_ns, else None)."""
+        now: int = self._get_now().nanoseconds
+        latest, back = self._latest_ns, self._back_ns
+        self._back_ns = 0
+        if (latest is not None and latest - now > tolerance_ns) or back > tolerance_ns:
+            self._latest_ns = now
+            return now, now + back if latest is None else latest
+        if latest is None or now > latest:
+            self._latest_ns = now
+        return now, None
+
+
 class RollEstimatorNode(Node):
     """Thin rclpy wrapper: Range messages in, RollEstimate and /diagnostics out.
 
@@ -215,6 +264,11 @@ class RollEstimatorNode(Node):
                                      timeout_s=v["pairing_timeout_s"])
         self._last: RollEstimate | None = None
         self._last_state: tuple[Any, ...] | None = None
+        self.time_jumps = 0
+        self.dropped_after_jump = 0
+        self._jumped_from_ns: int | None = None
+        self._tolerance_ns = round(v["stamp_future_tolerance_s"] * 1e9)
+        self._watch = _ClockJumpWatch(self.get_clock())
         self._pub = ViewedPublisher(self, RollEstimate, v["output_topic"], PUBLISH_QOS,
                                     v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -226,9 +280,41 @@ class RollEstimatorNode(Node):
 
     def _receiver(self, slot: int) -> Callable[[Range], None]:
         def receive(msg: Range) -> None:
-            self.pairer.put(slot, msg)
+            if self._watch_clock(msg):
+                self.pairer.put(slot, msg)
 
         return receive
+
+    def _watch_clock(self, msg: Range) -> bool:
+        """Restarts the node after a backward clock jump; False for a message from before it."""
+        now, jumped_from = self._watch.read(self._tolerance_ns)
+        if jumped_from is not None:
+            self._reset_after_jump(now, jumped_from)
+        if self._jumped_from_ns is None:
+            return True
+        if now >= self._jumped_from_ns:  # the clock is back where it jumped from
+            self._jumped_from_ns = None
+            return True
+        if stamp_ns(msg) - now > self._tolerance_ns:
+            self.dropped_after_jump += 1
+            return False
+        return True
+
+    def _reset_after_jump(self, now_ns: int, from_ns: int) -> None:
+        self.time_jumps += 1
+        self.pairer.restart()
+        old = self.estimator
+        new = self.estimator = HealthEstimator(len(self.names), old.config)
+        new.periods, new.held, new.invalid, new.single = (
+            old.periods, old.held, old.invalid, old.single)
+        for tr_old, tr_new in zip(old.tracks, new.tracks, strict=True):
+            tr_new.counts = tr_old.counts
+        self._last = None
+        self._last_state = None  # report at the first period after the jump
+        self._jumped_from_ns = max(from_ns, self._jumped_from_ns or from_ns)
+        self.get_logger().warning(
+            f"clock jumped back from {from_ns * 1e-9:.6f} s to {now_ns * 1e-9:.6f} s: pairing, "
+            f"sensor health and roll estimate restarted (jump {self.time_jumps})")
 
     def _apply(self, values: dict[str, Any]) -> None:
         if values["sensor_positions_m"] != self.values["sensor_positions_m"]:
@@ -236,6 +322,7 @@ class RollEstimatorNode(Node):
             self.estimator.clear_centre()  # fitted with the old positions
         self.estimator.config = health_config(values)
         self.pairer.timeout_s = values["pairing_timeout_s"]
+        self._tolerance_ns = round(values["stamp_future_tolerance_s"] * 1e9)
         self._pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
@@ -276,7 +363,8 @@ class RollEstimatorNode(Node):
     def _publish_diagnostics(self, stamp: Any, t_ns: int, sample: EstimateSample) -> None:
         p = self.pairer
         extra = {"unpaired_dropped": p.dropped, "repeats_republished": p.repeats,
-                 "periods_without_all_sensors": p.partial, "late_messages": p.late}
+                 "periods_without_all_sensors": p.partial, "late_messages": p.late,
+                 "time_jumps": self.time_jumps, "dropped_after_jump": self.dropped_after_jump}
         msg = DiagnosticArray()
         msg.header.stamp = stamp
         for level, sensor, text, values in diagnostic_reports(

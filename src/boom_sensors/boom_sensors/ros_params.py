@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import array
 import sys
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -47,7 +48,9 @@ __all__ = [
     "descriptor_for",
     "diagnostics_message",
     "param_values",
+    "params_files_of",
     "pin_to_cpus",
+    "register_params_files",
     "run_node",
 ]
 
@@ -136,6 +139,86 @@ def _initial_overrides(node: Node) -> dict[str, Any]:
     return {name: _from_ros(p.value) for name, p in overrides.items()}
 
 
+_PARAM_FILES: weakref.WeakKeyDictionary[Context, list[Path]] = weakref.WeakKeyDictionary()
+"""--params-file files given for a Context: where `declare_schema` looks for unknown names."""
+
+
+def params_files_of(args: Sequence[str]) -> list[Path]:
+    """The ``--params-file`` files of a command line (after ``--ros-args``)."""
+    out, ros = [], False
+    it = iter(args)
+    for a in it:
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a == "--params-file":
+            f = next(it, None)
+            if f is not None:
+                out.append(Path(f))
+    return out
+
+
+def register_params_files(context: Context, files: Sequence[str | Path]) -> None:
+    """Record the params files the nodes of `context` are started with (run_node, Graph)."""
+    known = _PARAM_FILES.setdefault(context, [])
+    known.extend(Path(f) for f in files if Path(f) not in known)
+
+
+def _own_sections(node: Node, files: Sequence[Path]) -> list[tuple[Path, dict[str, Any]]]:
+    """(file, parameters) of every section of `files` that names exactly this node.
+
+    Sections for several nodes (``/**``, other wildcards) or for other nodes are not the
+    node's own: a name there that it does not have may be another node's.
+    """
+    import yaml
+
+    fqn = node.get_fully_qualified_name()
+    names = {fqn, fqn.lstrip("/")}
+    out = []
+    for f in files:
+        try:
+            data = yaml.safe_load(f.read_text())
+        except (OSError, yaml.YAMLError):
+            continue  # rcl has parsed it already, or refused it before the node existed
+        if not isinstance(data, dict):
+            continue
+        for key, section in data.items():
+            params = section.get("ros__parameters") if isinstance(section, dict) else None
+            if str(key) in names and isinstance(params, dict):
+                out.append((f, _flatten(params)))
+    return out
+
+
+def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in params.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
+
+
+def _unknown_in_own_sections(node: Node, schema: Schema, ignored: Sequence[str]) -> list[str]:
+    """Problems for the ignored names that the node's own params-file section sets."""
+    import difflib
+
+    files = _PARAM_FILES.get(node.context, [])
+    problems = []
+    for f, params in _own_sections(node, files):
+        for name in ignored:
+            if name in params:
+                close = difflib.get_close_matches(name, schema.names(), n=1)
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                problems.append(
+                    f"{schema.node}.{name} = {params[name]!r} (in {f}, section "
+                    f"{node.get_name()}): not a parameter of {schema.node}{hint}; its "
+                    f"parameters: {', '.join(schema.names())}")
+    return problems
+
+
 def declare_schema(
     node: Node,
     schema: Schema,
@@ -172,7 +255,12 @@ def declare_schema(
         if n not in known and not node.has_parameter(n) and not n.startswith("qos_overrides.")
     )
     if ignored:
-        # Not an error: one params file (e.g. /**:) may hold parameters of several nodes.
+        # A name in this node's own section of a params file it was started with is a typo
+        # or a stale name: refused. Elsewhere (a /** section, -p, parameter_overrides) it may
+        # be another node's: a warning.
+        problems = _unknown_in_own_sections(node, schema, ignored)
+        if problems:
+            raise ParameterError(schema.node, problems)
         node.get_logger().warning(
             f"ignoring parameters that {schema.node} does not have: {', '.join(ignored)}"
         )
@@ -310,6 +398,8 @@ def run_node(
     except RuntimeError as exc:  # RCLError, UnknownROSArgsError
         print(f"{Path(sys.argv[0]).name}: cannot start ROS: {exc}", file=sys.stderr)
         return 2
+    register_params_files(context if context is not None else rclpy.get_default_context(),
+                          params_files_of(list(args) if args is not None else sys.argv))
     node: Node | None = None
     executor: Executor | None = None
     try:

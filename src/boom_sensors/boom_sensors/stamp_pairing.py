@@ -5,7 +5,9 @@ DDS discovery may not have matched every link when the first messages go out. So
 must be idempotent per period: a period that was already completed is not computed again;
 instead ``on_repeat`` is called so the node can republish its cached output for it (a message
 lost downstream during discovery is then delivered). Periods older than the last completed
-one are dropped.
+one are dropped. After a backward jump of the clock (a looping replay: the same stamps come
+again) the node calls ``LiveSlotPairer.restart``, which forgets the periods so that the
+earlier stamps are accepted again.
 """
 
 from __future__ import annotations
@@ -152,6 +154,22 @@ class LiveSlotPairer:
             self._pending[key] = entry
         entry[0][slot] = msg
         self._settle()
+
+    def restart(self) -> None:
+        """Forget every period, as at construction; the counters go on.
+
+        For a backward clock jump (a looping replay): the stamps start again from an earlier
+        time, and every one of them is at or below the last completed period. The periods
+        still waiting are dropped (counted in ``dropped``); start-up begins again (every input
+        must report once before a period completes without one).
+        """
+        self.dropped += len(self._pending)
+        self._pending.clear()
+        self._last = -1
+        self._last_slots = set()
+        self._newest = [-1] * self._n
+        self.live = [True] * self._n
+        self.started = False
 
     def check_timeout(self) -> None:
         """Call periodically: ends the wait of the oldest period after ``timeout_s``."""

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -356,6 +356,8 @@ def read_messages(path: Path, topics: Sequence[str] | None = None) -> Iterator[B
     reader = _open_reader(path)
     try:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        if not conns:  # rosbags reads every connection for an empty list
+            return
         for conn, t, data in reader.messages(connections=conns):
             yield BagMessage(conn.topic, conn.msgtype, int(t), bytes(data))
     finally:
@@ -382,13 +384,15 @@ def read_parameters(path: Path) -> dict[str, dict[str, Any]]:
     return {node: dict(v.get("ros__parameters", {})) for node, v in data.items()}
 
 
-def check_bag_types(path: Path, expected: Mapping[str, str] | None = None) -> list[str]:
+def check_bag_types(path: Path, expected: Mapping[str, str] | None = None, *,
+                    topics: Collection[str] | None = None) -> list[str]:
     """Problems that make the bag unusable for this stack, one message each ([] if none).
 
     A topic is refused when its type is unknown to this stack's type store, when its
     definition differs from ours (the bag's RIHS01 type hash, else its message definition,
     does not match), or when `expected` (default: the graph's topics) gives another type for
-    that topic name.
+    that topic name. With `topics`, only the bag's topics of that name are checked (the ones
+    the caller reads): other topics of the bag, whatever their type, are no problem.
     """
     expected = GRAPH_TOPICS if expected is None else expected
     store = typestore()
@@ -396,6 +400,8 @@ def check_bag_types(path: Path, expected: Mapping[str, str] | None = None) -> li
     problems = []
     try:
         for c in reader.connections:
+            if topics is not None and c.topic not in topics:
+                continue
             want = expected.get(c.topic)
             if want is not None and c.msgtype != want:
                 problems.append(f"topic {c.topic} has type {c.msgtype} in the bag, but this "

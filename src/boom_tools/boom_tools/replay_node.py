@@ -2,11 +2,12 @@
 
     ros2 run boom_tools replay --ros-args --params-file config/replay.yaml -p bag:=runs/r1
 
-The schedule is boom_tools.replay.Player; this node loads the bag, refuses it when a topic has
-a type this stack does not know or a definition that differs from ours (exit 2, the message
-names the topic and the type), creates one publisher per topic (RELIABLE, keep last
-``queue_depth``), waits ``start_delay_s`` for discovery and then publishes, from a wall-clock
-timer every ``tick_s``, the recorded bytes of every message that is due. With ``clock`` the
+The schedule is boom_tools.replay.Player; this node loads the bag, refuses it when a selected
+topic (``topics``) has a type this stack does not know or a definition that differs from ours
+(exit 2, the message names the topic and the type; topics filtered out are not checked),
+creates one publisher per topic (RELIABLE, keep last ``queue_depth``), waits
+``start_delay_s`` for discovery and then publishes, from a wall-clock timer every ``tick_s``,
+the recorded bytes of every message that is due. With ``clock`` the
 node publishes /clock with the bag time; with ``loop`` each new pass begins with one /clock
 at the start time: a clean backward jump (logged; docs/RECORDING.md). Without ``loop`` the
 node waits until every reliable publisher's messages are acknowledged (at most 5 s) and exits 0
@@ -85,14 +86,15 @@ class ReplayNode(Node):
         from pathlib import Path
 
         bag = Path(v["bag"])
-        problems = check_bag_types(bag)
-        if problems:
-            raise BagError("refused: " + "; ".join(problems))
-        msgs = list(read_messages(bag))
+        msgs = list(read_messages(bag))  # undecoded: a foreign type does no harm here
         available = list(dict.fromkeys(m.topic for m in msgs))
         topics = select_topics(available, v["topics"])
         if v["clock"]:
             topics = [t for t in topics if t != "/clock"]
+        # only the topics replayed: a filtered-out topic of a foreign type is no reason to refuse
+        problems = check_bag_types(bag, topics=topics)
+        if problems:
+            raise BagError("refused: " + "; ".join(problems))
         msgs = [m for m in msgs if m.topic in topics]
         types = {m.topic: m.msgtype for m in msgs}
         player = Player(msgs, v["rate"], v["loop"], v["start_offset_s"], v["clock"],

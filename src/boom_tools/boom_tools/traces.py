@@ -218,13 +218,18 @@ def _stamp_s(msg: Any) -> float:
 def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
     """Read a rosbag2 bag (MCAP or sqlite3) of the graph's topics into a trace.
 
-    Times are the header stamps. The bag needs a roll source: /sim/truth or /boom/roll.
+    Times are the header stamps. The bag needs a roll source: /sim/truth or /boom/roll. The
+    bag is refused when one of the topics read here (TOPICS) has another type, a type this
+    stack does not know or a definition that differs from ours (bag_io.check_bag_types);
+    the bag's other topics are not read and not checked.
 
     Raises:
-        TraceError: The bag cannot be opened or holds no roll topic.
+        TraceError: The bag cannot be opened, has a read topic of a wrong or mismatched type
+            (the message names the topic and the type) or holds no roll topic.
     """
-    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.rosbag2 import Reader
 
+    from .bag_io import BagError, check_bag_types
     from .typestore import typestore
 
     bag = Path(path)
@@ -237,13 +242,30 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
         c[1].append(v)
 
     try:
-        reader = AnyReader([bag], default_typestore=typestore())
-    except (AnyReaderError, OSError, ValueError) as exc:
+        problems = check_bag_types(bag, TOPICS, topics=TOPICS)
+    except BagError as exc:
+        reason = str(exc).removeprefix(f"{bag}: ")
+        raise TraceError(f"{bag}: not a readable rosbag2 bag: {reason}") from None
+    if problems:
+        raise TraceError(f"{bag}: refused: " + "; ".join(problems))
+    # Decoded with this stack's definitions (the check above: the bag's are the same), not
+    # with the bag's own, so a foreign topic the trace does not read plays no part.
+    store = typestore()
+    reader = Reader(bag)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises ReaderError and storage errors
         raise TraceError(f"{bag}: not a readable rosbag2 bag: {exc}") from None
-    with reader:
+    try:
+        bag_topics = sorted({c.topic for c in reader.connections})
         conns = [c for c in reader.connections if c.topic in TOPICS]
-        for conn, _ts, raw in reader.messages(connections=conns):
-            m: Any = reader.deserialize(raw, conn.msgtype)
+        # an empty connection list would mean "all connections" to rosbags
+        for conn, _ts, raw in reader.messages(connections=conns) if conns else ():
+            try:
+                m: Any = store.deserialize_cdr(raw, conn.msgtype)
+            except Exception as exc:  # truncated or corrupt CDR: rosbags raises several kinds
+                raise TraceError(f"{bag}: a {conn.msgtype} message on {conn.topic} cannot be "
+                                 f"decoded: {exc}") from None
             t = _stamp_s(m)
             topic = conn.topic
             if topic == "/sim/truth":
@@ -273,6 +295,8 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
                     put(f"platform_{dof}", t, getattr(m, dof))
             else:
                 put("height_left_m" if topic.endswith("left") else "height_right_m", t, m.range)
+    finally:
+        reader.close()
     ch = {name: Channel(_arr(ts), _arr(vs)) for name, (ts, vs) in cols.items()}
     # fall-backs for bags of a real sprayer (no /sim/truth)
     for name, alt in (("roll_to_target_rad", "roll_measured_rad"), ("stroke_m", "position_m"),
@@ -284,7 +308,7 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
     ch.pop("truth_platform_roll_rad", None)
     if "roll_to_target_rad" not in ch:
         raise TraceError(f"{bag}: no /sim/truth or /boom/roll messages: nothing to analyse "
-                         f"(topics: {', '.join(sorted(c.topic for c in reader.connections))})")
+                         f"(topics: {', '.join(bag_topics) or 'none'})")
     if controller == "" and "theta_hat" in ch:
         controller = "arc"
     return BoomTrace(label or controller or bag.name, controller, str(bag), ch)
