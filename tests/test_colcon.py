@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from domains import domain_ids
-from subprocs import stop_when_ready
+from subprocs import start, stop_when_ready
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = next(domain_ids(90, 1))
@@ -128,13 +128,10 @@ def test_node_executable_runs_with_its_config_and_stops_cleanly_on_ctrl_c(
              "replay": ["-p", f"bag:={small_bag}", "-p", "loop:=true"],
              "rerun_view": ["-p", f"rrd_path:={tmp_path / 'view.rrd'}"]}.get(exe, [])
     path = install / pkg / "lib" / pkg / exe
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-    proc = subprocess.Popen([str(path), "--ros-args", "--params-file",
-                             str(ROOT / "config" / f"{exe}.yaml"), *extra],
-                            env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    out, err = stop_when_ready(proc, DOMAIN, lambda probe: lambda: exe in probe.get_node_names(),
+    proc = start([str(path), "--ros-args", "--params-file", str(ROOT / "config" / f"{exe}.yaml"),
+                  *extra], tmp_path, ROOT, ROS_DOMAIN_ID=str(DOMAIN))
+    out, err = stop_when_ready(proc, tmp_path, DOMAIN,
+                               lambda probe: lambda: exe in probe.get_node_names(),
                                signal.SIGINT)  # up to 2 min for discovery
     assert proc.returncode == 0, out + err
     assert "Traceback" not in err, err

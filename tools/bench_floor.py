@@ -10,9 +10,10 @@ a loop that does no work. Three floors, each with the metrics of the graph's own
   absolute deadline through ctypes, 1 ns timer slack) and reads the clock. Its lateness and
   missed periods are the kernel's and the virtual machine's, not ROS's: a sleeping loop at
   normal priority does no better here (a throwaway C loop doing the same gave the same).
-  Busy-waiting was not tried. Real-time priority was (``--sched-fifo 50 --cpus 1``, 20 s
-  at 2 kHz, 2026-12-13): 0.19 % missed periods, as at normal priority, so what the loop loses
-  here is the virtual machine's (KVM) and not another process's.
+  Busy-waiting was not tried. Real-time priority was (``--sched-fifo 50 --cpus 1``, single
+  20 s runs at 2 kHz, 2026-12-13): 0.19 % and 0.22 % missed periods against 0.19 % and 0.43 %
+  at normal priority, never below 0.1 %: most of what the loop loses here is the virtual
+  machine's (KVM), not another process's (docs/GRAPH.md, seventh session).
 - ``timer_floor``: one rclpy timer with an empty callback on the EventsExecutor, spun as the
   graph is (``spin_once`` in a loop). Lateness as the plant measures it (its due time from
   rcl's schedule); the missed periods are those rcl skipped.

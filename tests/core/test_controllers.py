@@ -509,6 +509,44 @@ def test_a_reset_is_not_cancelled_by_a_parameter_change_before_the_next_step() -
     assert _nearer(list(sup.controller.theta_hat), nominal, learned)
 
 
+def test_a_reset_after_a_parameter_change_in_the_same_period_keeps_the_change() -> None:
+    import dataclasses
+
+    sup, learned, nominal = _learned_arc()
+    arc = dataclasses.replace(sup.config.arc, k1=2.0 * sup.config.arc.k1)
+    sup.request(dataclasses.replace(sup.config, arc=arc))  # a gain set ...
+    sup.reset()  # ... then ~/reset, before the next step
+    sup.step(_sp(0.01), 0.0, 2.0e5)
+    assert sup.config.arc == arc  # the gain is not lost
+    assert _nearer(list(sup.controller.theta_hat), nominal, learned)  # and θ̂ restarted
+
+
+def test_narrowed_theta_bounds_clip_the_kept_theta_hat_at_once(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+
+    from boom_arc_controller.controllers import ArcController
+
+    sup, learned, _ = _learned_arc()
+    lo = list(sup.config.arc.theta_min)
+    hi = [max(a, 0.5 * t) if t > a else b for t, a, b in zip(
+        learned, lo, sup.config.arc.theta_max, strict=True)]
+    assert any(t > b for t, b in zip(learned, hi, strict=True))  # outside the new box
+    arc = dataclasses.replace(sup.config.arc, theta_max=tuple(hi))
+    sup.request(dataclasses.replace(sup.config, arc=arc))
+    entry: list[list[float]] = []  # θ̂ at the start of each ArcController.step
+    step = ArcController.step
+
+    def spy(self: Any, *args: Any) -> Any:
+        entry.append(list(self.theta_hat))
+        return step(self, *args)
+
+    monkeypatch.setattr(ArcController, "step", spy)
+    sup.step(_sp(0.01), 0.0, 2.0e5)
+    first = entry[-1]  # the new law's first step (the old law's came before it)
+    assert all(a <= t <= b for t, a, b in zip(first, lo, hi, strict=True)), (first, hi)
+
+
 # ------------------------------------------------------------------ input guards (guard.py)
 
 

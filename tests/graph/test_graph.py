@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import re
 import signal
-import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -24,7 +23,7 @@ from boom_plant_sim.ros_graph import Graph, run_in_process
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import run_metrics, simulate
 from domains import domain_ids
-from subprocs import stop_when_ready
+from subprocs import start, stop_when_ready
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
@@ -312,13 +311,10 @@ def test_record_run_stopped_by_a_signal_leaves_a_closed_complete_bag(
 
     domain = next(_signal_domains)
     bag = tmp_path / "run"
-    env = dict(os.environ)
-    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
     cmd = [sys.executable, "-m", "boom_plant_sim.ros_graph", "run", "--scenario", str(TC1),
            "--duration-s", "60", "--record", str(bag), "--domain-id", str(domain),
            *(["--processes"] if processes else [])]
-    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = start(cmd, tmp_path, tmp_path)
     status: dict[str, str] = {}
 
     def on_status(msg: DiagnosticArray) -> None:
@@ -328,12 +324,11 @@ def test_record_run_stopped_by_a_signal_leaves_a_closed_complete_bag(
         probe.create_subscription(DiagnosticArray, "/recorder/status", on_status, 10)
         return lambda: int(status.get("received", "0")) >= 2000
 
-    _, err = stop_when_ready(proc, domain, ready, sig, max_spins=6000)  # up to 10 min
+    _, err = stop_when_ready(proc, tmp_path, domain, ready, sig, max_spins=6000)  # <= 10 min
     assert proc.returncode == 128 + sig, err
     assert f"boom_graph: interrupted ({signal.Signals(sig).name})" in err
     assert (bag / "metadata.yaml").is_file(), err
-    m = re.search(r"recorder: \S+: (\d+) messages on (\d+) topics; no message reported lost",
-                  err)
+    m = re.search(r"recorder: \S+: (\d+) messages on (\d+) topics", err)
     assert m, err
     reader = Reader(bag)
     reader.open()

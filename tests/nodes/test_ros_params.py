@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 import rclpy
+import yaml
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -25,6 +26,7 @@ from boom_sensors.ros_params import (
     declare_schema,
     descriptor_for,
     diagnostics_message,
+    noted_signals,
     param_values,
     params_files_of,
     register_params_files,
@@ -155,9 +157,40 @@ def test_unknown_name_in_the_nodes_own_section_is_refused_with_a_suggestion(
     code = run_node(ToyNode, ["toy", "--ros-args", "--params-file", path], context=Context())
     assert code == 2
     (line,) = capfd.readouterr().err.strip().splitlines()
-    assert line.startswith(f"toy: invalid parameters: toy.gian = 3.0 (in {path}, section toy): "
-                           "not a parameter of toy (did you mean gain?); its parameters: "), line
+    resolved = Path(path).resolve()
+    assert line.startswith(f"toy: invalid parameters: toy.gian = 3.0 (in {resolved}, section "
+                           "toy): not a parameter of toy (did you mean gain?); its "
+                           "parameters: "), line
     assert "gain" in line.split("its parameters: ")[1]
+
+
+@pytest.mark.parametrize("layout", ["/ns/toy", "nested", "/**"])
+def test_own_section_in_a_namespace_found_nested_or_flat_wildcards_are_not(
+        ctx: Context, tmp_path: Path, layout: str) -> None:
+    params = {"ros__parameters": {"gian": 3.0}}
+    data = {"/ns/toy": {"/ns/toy": params}, "nested": {"ns": {"toy": params}},
+            "/**": {"/**": params}}[layout]
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(data))
+    register_params_files(ctx, [path])
+    args = ["--ros-args", "-r", "__ns:=/ns", "--params-file", str(path)]
+    if layout == "/**":  # may serve several nodes: a warning, not a refusal
+        n = ToyNode(context=ctx, cli_args=args)
+        assert n.values["gain"] == 2.0
+        n.destroy_node()
+        return
+    with pytest.raises(ParameterError) as exc:
+        ToyNode(context=ctx, cli_args=args)
+    (problem,) = exc.value.problems
+    assert f"(in {path.resolve()}, section ns/toy): not a parameter of toy" in problem
+
+
+def test_a_file_registered_twice_gives_one_problem(ctx: Context, tmp_path: Path) -> None:
+    path = params_file(tmp_path, "gian: 3.0")
+    register_params_files(ctx, [path, str(Path(path).resolve()), tmp_path / "." / "params.yaml"])
+    with pytest.raises(ParameterError) as exc:
+        ToyNode(context=ctx, cli_args=["--ros-args", "--params-file", path])
+    assert len(exc.value.problems) == 1
 
 
 def test_params_files_of_reads_only_the_ros_arguments() -> None:
@@ -318,3 +351,20 @@ def test_diagnostics_message() -> None:
     assert msg.header.stamp.sec == 3
     assert status.level == b"\x01" and status.name == "toy: x" and status.hardware_id == "hw"
     assert [(kv.key, kv.value) for kv in status.values] == [("a", "1"), ("b", "True")]
+
+
+def test_noted_signals_notes_the_first_interrupts_on_the_second_and_restores() -> None:
+    import signal
+
+    before = signal.getsignal(signal.SIGTERM)
+    with noted_signals(interrupt_on_second=True) as noted:
+        signal.raise_signal(signal.SIGTERM)
+        assert noted == [signal.SIGTERM]  # only noted: the block goes on
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+    assert noted == [signal.SIGTERM, signal.SIGINT]
+    assert signal.getsignal(signal.SIGTERM) is before
+    with noted_signals() as quiet:  # the recorder's: never interrupted
+        signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)
+    assert quiet == [signal.SIGINT, signal.SIGINT]

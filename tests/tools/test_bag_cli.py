@@ -42,6 +42,8 @@ def test_info_lists_topics_counts_and_parameters(bag: Path,
     assert "/boom/valve/command" in out and "boom_msgs/msg/ValveCommand" in out
     assert "/sim/truth" not in out  # only the chosen topics
     assert "parameters: " in out and "controller (" in out
+    assert ("lost:       0 while recording (per topic the larger of: reported by DDS 0, gaps in "
+            "the publication sequence numbers 0)") in out
     assert "refused" not in out
 
 
@@ -90,3 +92,18 @@ def test_record_with_an_unwritable_bag_exits_2_naming_the_parameter(tmp_path: Pa
     assert proc.returncode == 2, proc.stderr
     assert "recorder: invalid parameters: bag = '/sys/boom_test_bag'" in proc.stderr
     assert "not writable" in proc.stderr
+
+
+def test_offered_qos_in_the_bag_is_the_graphs_publisher_qos(bag: Path) -> None:
+    import yaml
+
+    from boom_sensors.ros_qos import PUBLISH_DEPTH
+    from boom_tools.bag_io import PUBLISH_DEPTH as BAG_DEPTH
+
+    assert BAG_DEPTH == PUBLISH_DEPTH
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    for t in meta["topics_with_message_count"]:
+        (qos,) = t["topic_metadata"]["offered_qos_profiles"]
+        assert (qos["history"], qos["depth"], qos["reliability"], qos["durability"]) == (
+            "keep_last", PUBLISH_DEPTH, "reliable", "volatile"), t
+

@@ -299,3 +299,52 @@ def test_messages_overwritten_in_the_recorders_queue_are_counted_as_lost(
     finally:
         rclpy.try_shutdown(context=ctx)
     assert "/boom/valve/command=45" in (tmp_path / "gap" / "metadata.yaml").read_text()
+
+
+def test_disk_full_during_the_run_stops_recording_keeps_what_was_written(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """sqlite3 storage on a full disk raises sqlite3.OperationalError, not OSError: the
+    recorder stops with the error on its status and keeps the messages written before."""
+    import sqlite3
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    bag = tmp_path / "full"
+    try:
+        source = _Source(ctx)
+        rec = RecorderNode(context=ctx, parameter_overrides=[
+            rclpy.parameter.Parameter("bag", value=str(bag)),
+            rclpy.parameter.Parameter("storage", value="sqlite3"),
+            rclpy.parameter.Parameter("topics", value="/boom/valve/command"),
+            rclpy.parameter.Parameter("parameters_from", value="")])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(source)
+        _spin_until(ex, lambda: source.pubs[0].get_subscription_count() == 1)
+        pub = source.pubs[0]
+        for k in range(5):
+            pub.publish(_messages(k)[0])
+        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        assert rec.drain() == 5
+
+        def full(*_args: Any) -> None:
+            raise sqlite3.OperationalError("database or disk is full")
+
+        monkeypatch.setattr(rec.writer, "write", full)
+        for k in range(5, 10):
+            pub.publish(_messages(k)[0])
+        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        assert rec.drain() == 0
+        assert rec.write_error.startswith(f"writing {bag} failed: database or disk is full")
+        assert rec.drain() == 0  # stopped: nothing more is taken
+        monkeypatch.undo()  # the disk has room again for the close (index, metadata)
+        rec.destroy_node()
+        source.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    reader = Reader(bag)
+    reader.open()
+    try:
+        assert sum(c.msgcount for c in reader.connections) == 5
+    finally:
+        reader.close()

@@ -23,6 +23,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from boom_sensors.clock_jump import BackwardJump
+
 from .nominal import HydraulicModel
 
 __all__ = [
@@ -245,30 +247,6 @@ class Freshness:
         """No good message within the timeout before ``now_ns``."""
         ref = self.last_ns if self.last_ns is not None else self._start_ns
         return ref is not None and now_ns - ref > self.timeout_ns
-
-
-class BackwardJump:
-    """Notices the clock going backwards by more than ``tolerance_s`` (a looping replay).
-
-    Args:
-        tolerance_s: Backward steps up to this are not a jump (reordered messages).
-    """
-
-    def __init__(self, tolerance_s: float) -> None:
-        self.tolerance_ns = round(tolerance_s * 1e9)
-        self._latest_ns: int | None = None
-        self.count = 0
-
-    def check(self, now_ns: int) -> bool:
-        """True (and counted) when now is behind the latest time seen by more than tolerance."""
-        latest = self._latest_ns
-        if latest is not None and latest - now_ns > self.tolerance_ns:
-            self._latest_ns = now_ns
-            self.count += 1
-            return True
-        if latest is None or now_ns > latest:
-            self._latest_ns = now_ns
-        return False
 
 
 class HoldState:

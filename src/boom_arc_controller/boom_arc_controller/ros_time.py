@@ -1,70 +1,16 @@
-"""The node clock of the setpoint and controller nodes, with backward-jump detection.
+"""The node clock of the setpoint and controller nodes, and their staleness-timer restart.
 
-A replayed bag that loops sends /clock backwards. rcl reports that through a jump callback,
-called inside the /clock subscription; `guard.BackwardJump` also catches a jump that rcl
-does not report (a clock that was not yet ROS time). Either way the node's reset runs once,
-before the next use of the time, on the executor thread.
+`JumpWatchedClock` (backward-jump detection) and `now_ns_of` live in boom_sensors.ros_clock,
+which the roll estimator uses too; they are re-exported here.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
-from rclpy.clock import JumpThreshold, TimeJump
-from rclpy.duration import Duration
-
-from .guard import BackwardJump
+from boom_sensors.ros_clock import JumpWatchedClock, now_ns_of
 
 __all__ = ["JumpWatchedClock", "now_ns_of", "restart_if_due"]
-
-
-def now_ns_of(clock: Any) -> Callable[[], int]:
-    """A function returning the time of an rclpy Clock in ns: ``clock.now().nanoseconds``.
-
-    Reads the clock's rcl handle directly. Same value, but without the rclpy Time object
-    that ``Clock.now()`` builds on every call (2.8 µs against 0.7 µs here; the nodes read
-    the clock a few times per 0.5 ms control period).
-    """
-    get_now = clock.handle.get_now
-
-    def now_ns() -> int:
-        t: int = get_now().nanoseconds
-        return t
-
-    return now_ns
-
-
-class JumpWatchedClock:
-    """``now_ns()`` of ``node``'s clock; calls ``on_back(now_ns)`` first after a backward jump.
-
-    Args:
-        node: The rclpy node whose clock is read (sim time with use_sim_time).
-        on_back: The node's reset; called with the new time.
-    """
-
-    def __init__(self, node: Any, on_back: Callable[[int], None]) -> None:
-        self._clock = node.get_clock()
-        self._clock_ns = now_ns_of(self._clock)
-        self._on_back = on_back
-        self._watch = BackwardJump(0.0)
-        self._jumped = False
-        self._handle = self._clock.create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
-                          on_clock_change=False),
-            post_callback=self._on_jump)
-
-    def _on_jump(self, jump: TimeJump) -> None:
-        del jump
-        self._jumped = True  # handled at the next now_ns() (rcl calls this inside /clock)
-
-    def now_ns(self) -> int:
-        """The clock's time in ns, after running the reset if it jumped back since last time."""
-        now = self._clock_ns()
-        if self._watch.check(now) or self._jumped:
-            self._jumped = False
-            self._on_back(now)
-        return now
 
 
 def restart_if_due(timer: Any, within_ns: int) -> None:

@@ -84,9 +84,11 @@ class ControllerSupervisor:
     def reset(self) -> None:
         """Restart the active law at the next step (bumpless, like a switch).
 
-        θ̂ goes back to the nominal values, the PI integrator to the hand-over value.
+        θ̂ goes back to the nominal values, the PI integrator to the hand-over value. A
+        configuration requested before that step still applies.
         """
-        self._pending = self.config
+        if self._pending is None:
+            self._pending = self.config
         self._reset_pending = True
 
     def reengage(self, u_applied_v: float = 0.0) -> None:
@@ -147,14 +149,19 @@ class ControllerSupervisor:
             else:
                 u_old = self.controller.step(sp, y_m, v_hat, p_load_pa) + self._offset
             if switching:
-                # a change of gains, adaptation rates or θ bounds keeps θ̂ (the next
-                # step's projection brings it into new bounds); a switch or a reset does not
+                # a change of gains, adaptation rates or θ bounds keeps θ̂ (clipped into
+                # new bounds); a switch or a reset does not
                 keep_arc = (cfg.controller == self.config.controller == "arc"
                             and not self._reset_pending)
                 self._reset_pending = False
                 new = self._make(cfg)
-                if keep_arc:  # a gain change keeps what the adaptation has learned
-                    new.theta_hat = list(self.controller.theta_hat)  # type: ignore[attr-defined]
+                if keep_arc:  # a gain change keeps what the adaptation has learned,
+                    # inside the (new) projection bounds from the first step on
+                    lo, hi = cfg.arc.theta_min, cfg.arc.theta_max
+                    new.theta_hat = [  # type: ignore[attr-defined]
+                        min(max(t, a), b) for t, a, b in zip(
+                            self.controller.theta_hat,  # type: ignore[attr-defined]
+                            lo, hi, strict=True)]
                 self.switches += 1
             else:
                 new = self.controller

@@ -154,12 +154,16 @@ class Graph:
         # here, real time at 2 kHz in one process: tick lateness p50 166 -> 106 us
         reduce_timer_slack()
         self.context = rclpy.Context()
-        # no rclpy signal handlers: they would shut the context down on Ctrl-C before the
-        # recorder took what DDS still holds for it; boom_graph's main stops the run itself
+        # no rclpy signal handlers (rclpy's default for a non-default Context, made explicit):
+        # they would shut the context down on Ctrl-C before the recorder took what DDS still
+        # holds for it; boom_graph's main stops the run itself (_SIGNALLED)
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        # a name in a node's own section of its config file that the node lacks is refused
-        register_params_files(self.context, sorted(config_dir.glob("*.yaml")))
+        # a name in a node's own section of the config file it gets that it lacks is refused
+        names = ([n for n, _, _ in NODES] + (["recorder"] if recorder is not None else [])
+                 + ([n for n, _, _ in STANDBY_NODES] if standby else []))
+        register_params_files(self.context, [config_dir / f"{n}.yaml" for n in names
+                                             if (config_dir / f"{n}.yaml").is_file()])
         self.nodes: dict[str, Any] = {}
         self.recorder: Any = None
         # the executor first, each node added as it is made: the plant publishes its first
@@ -432,40 +436,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif getattr(args, "record_topics", None):
         print("boom_graph: error: --record-topics needs --record BAG", file=sys.stderr)
         return 2
-    rows = []
-    previous = {s: signal.signal(s, lambda signum, _frame: _SIGNALLED.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        for c in controllers:
-            out = str(Path(args.out) / f"{c}.json") if args.out else ""
-            if args.processes:
-                m = run_in_processes(args.scenario, c, config_dir, args.duration_s,
-                                     args.domain_id, args.mode, out, record=record,
-                                     standby=args.standby)
-            else:
-                m = run_in_process(args.scenario, c, config_dir, args.duration_s,
-                                   args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
-                                   record=record, standby=args.standby,
-                                   intra_process=args.intra_process)
-            m["controller"] = c
-            rows.append(m)
-    except KeyboardInterrupt:
-        sig = _SIGNALLED[0] if _SIGNALLED else signal.SIGINT
-        print(f"\nboom_graph: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
-        return 128 + sig
-    except (RuntimeError, ValueError) as exc:
-        print(f"boom_graph: error: {exc}", file=sys.stderr)
-        return 1
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        _SIGNALLED.clear()
+    from boom_sensors.ros_params import noted_signals
+
+    # the first signal stops the run at its next turn (_stop_check), a second one at once
+    with noted_signals(_SIGNALLED, interrupt_on_second=True):
+        try:
+            rows = _run_all(args, controllers, config_dir, record)
+        except KeyboardInterrupt:
+            sig = _SIGNALLED[0] if _SIGNALLED else signal.SIGINT
+            print(f"\nboom_graph: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
+            return 128 + sig
+        except (RuntimeError, ValueError) as exc:
+            print(f"boom_graph: error: {exc}", file=sys.stderr)
+            return 1
+        finally:
+            _SIGNALLED.clear()
     w = rows[0]["window_s"]
     print(f"scenario {Path(args.scenario).stem} through the node graph ({args.mode}, "
           f"{'one process per node' if args.processes else 'one process'}): indices over "
           f"t = {w[0]:g}-{w[1]:g} s")
     print(_table(rows))
     return 0
+
+
+def _run_all(args: argparse.Namespace, controllers: Sequence[str], config_dir: Path,
+             record: dict[str, Any] | None) -> list[dict[str, Any]]:
+    """The runs of `main`, one per controller: the plant's metrics of each."""
+    rows = []
+    for c in controllers:
+        out = str(Path(args.out) / f"{c}.json") if args.out else ""
+        if args.processes:
+            m = run_in_processes(args.scenario, c, config_dir, args.duration_s,
+                                 args.domain_id, args.mode, out, record=record,
+                                 standby=args.standby)
+        else:
+            m = run_in_process(args.scenario, c, config_dir, args.duration_s,
+                               args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
+                               record=record, standby=args.standby,
+                               intra_process=args.intra_process)
+        m["controller"] = c
+        rows.append(m)
+    _stop_check()  # a signal after the last run's loop: still an interrupted run
+    return rows
 
 
 if __name__ == "__main__":

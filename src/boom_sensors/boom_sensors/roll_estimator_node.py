@@ -30,9 +30,10 @@ before it takes the message: the pairing (which would drop every stamp at or bel
 period), the sensor health and estimate state (last good readings and their stamps, stuck and
 spike references, rate, centre height, hold) and the cached estimate. The same inputs then give
 the same estimates as the first pass. Counts go on; ``time_jumps`` is counted on /diagnostics
-and one warning logged per jump. Until the clock is back where it jumped from, a message
-stamped more than the tolerance ahead of it is left over from before the jump and dropped
-(``dropped_after_jump``) instead of completing an old period.
+and one warning logged per jump. A message stamped more than the tolerance ahead of the clock
+is left over from before the jump and dropped (``dropped_after_jump``) instead of completing an
+old period, until that input's first message of the new pass (or until the clock is back
+where it jumped from).
 """
 
 from __future__ import annotations
@@ -43,14 +44,14 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
-from rclpy.duration import Duration
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
 from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
+from boom_sensors.ros_clock import JumpWatchedClock
 from boom_sensors.ros_params import declare_schema_or_destroy, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
@@ -207,42 +208,6 @@ def raw_reading(msg: Any, expected_frame: str) -> RawReading:
                       msg.header.frame_id == expected_frame, stamp_ns(msg))
 
 
-class _ClockJumpWatch:
-    """Notices the node clock going back by more than a tolerance (a looping replay).
-
-    The equivalent of boom_arc_controller's ``ros_time.JumpWatchedClock`` and
-    ``guard.BackwardJump`` (boom_sensors cannot import them: boom_arc_controller depends on
-    boom_sensors), with the tolerance passed at each reading: rcl's jump callback (called
-    inside the /clock subscription, for every backward step of ROS time) keeps the largest
-    step back, and every reading is compared with the latest time read (for a clock whose
-    callback does not fire: not yet ROS time, the system clock).
-    """
-
-    def __init__(self, clock: Clock) -> None:
-        self._get_now = clock.handle.get_now  # clock.now() without its Time object
-        self._latest_ns: int | None = None
-        self._back_ns = 0
-        self._handle = clock.create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
-                          on_clock_change=False),
-            post_callback=self._on_jump)
-
-    def _on_jump(self, jump: TimeJump) -> None:
-        self._back_ns = max(self._back_ns, -int(jump.delta.nanoseconds))
-
-    def read(self, tolerance_ns: int) -> tuple[int, int | None]:
-        """(now in ns, the latest time before a backward jump beyond tolerance_ns, else None)."""
-        now: int = self._get_now().nanoseconds
-        latest, back = self._latest_ns, self._back_ns
-        self._back_ns = 0
-        if (latest is not None and latest - now > tolerance_ns) or back > tolerance_ns:
-            self._latest_ns = now
-            return now, now + back if latest is None else latest
-        if latest is None or now > latest:
-            self._latest_ns = now
-        return now, None
-
-
 class RollEstimatorNode(Node):
     """Thin rclpy wrapper: Range messages in, RollEstimate and /diagnostics out.
 
@@ -267,8 +232,10 @@ class RollEstimatorNode(Node):
         self.time_jumps = 0
         self.dropped_after_jump = 0
         self._jumped_from_ns: int | None = None
+        self._leftover_slots: set[int] = set()  # inputs that may still send the old pass
         self._tolerance_ns = round(v["stamp_future_tolerance_s"] * 1e9)
-        self._watch = _ClockJumpWatch(self.get_clock())
+        self._time = JumpWatchedClock(self, self._reset_after_jump,
+                                       v["stamp_future_tolerance_s"])
         self._pub = ViewedPublisher(self, RollEstimate, v["output_topic"], PUBLISH_QOS,
                                     v["view_rate_hz"])
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -280,38 +247,49 @@ class RollEstimatorNode(Node):
 
     def _receiver(self, slot: int) -> Callable[[Range], None]:
         def receive(msg: Range) -> None:
-            if self._watch_clock(msg):
+            if self._watch_clock(slot, msg):
                 self.pairer.put(slot, msg)
 
         return receive
 
-    def _watch_clock(self, msg: Range) -> bool:
-        """Restarts the node after a backward clock jump; False for a message from before it."""
-        now, jumped_from = self._watch.read(self._tolerance_ns)
-        if jumped_from is not None:
-            self._reset_after_jump(now, jumped_from)
-        if self._jumped_from_ns is None:
+    def _watch_clock(self, slot: int, msg: Range) -> bool:
+        """Restarts the node after a backward clock jump; False for a message from before it.
+
+        After a jump each input may still deliver messages of the pass before (queued when
+        the clock went back): stamped more than the tolerance ahead of the clock. They are
+        dropped until that input's first message of the new pass (within the tolerance), or
+        until the clock is back where it jumped from; after that every message is judged by
+        the stamp checks as usual (a /clock that lags later in the pass drops nothing).
+        """
+        now = self._time.now_ns()  # runs _reset_after_jump first after a jump
+        if slot not in self._leftover_slots:
             return True
-        if now >= self._jumped_from_ns:  # the clock is back where it jumped from
-            self._jumped_from_ns = None
+        if self._jumped_from_ns is not None and now >= self._jumped_from_ns:
+            self._leftover_slots.clear()  # the clock is back where it jumped from
             return True
         if stamp_ns(msg) - now > self._tolerance_ns:
             self.dropped_after_jump += 1
             return False
+        self._leftover_slots.discard(slot)  # this input's new pass has begun
         return True
 
-    def _reset_after_jump(self, now_ns: int, from_ns: int) -> None:
+    def _reset_after_jump(self, now_ns: int) -> None:
+        from_ns = self._time.jumped_from_ns or now_ns
         self.time_jumps += 1
         self.pairer.restart()
         old = self.estimator
         new = self.estimator = HealthEstimator(len(self.names), old.config)
-        new.periods, new.held, new.invalid, new.single = (
-            old.periods, old.held, old.invalid, old.single)
+        # the counts go on, those of the diagnostics window too (faults seen before the jump
+        # stay in the next report)
+        for name in ("periods", "held", "invalid", "single", "window_periods", "window_held",
+                     "window_invalid", "window_single"):
+            setattr(new, name, getattr(old, name))
         for tr_old, tr_new in zip(old.tracks, new.tracks, strict=True):
-            tr_new.counts = tr_old.counts
+            tr_new.counts, tr_new.window = tr_old.counts, tr_old.window
         self._last = None
         self._last_state = None  # report at the first period after the jump
         self._jumped_from_ns = max(from_ns, self._jumped_from_ns or from_ns)
+        self._leftover_slots = set(range(len(self.names)))
         self.get_logger().warning(
             f"clock jumped back from {from_ns * 1e-9:.6f} s to {now_ns * 1e-9:.6f} s: pairing, "
             f"sensor health and roll estimate restarted (jump {self.time_jumps})")
@@ -323,6 +301,7 @@ class RollEstimatorNode(Node):
         self.estimator.config = health_config(values)
         self.pairer.timeout_s = values["pairing_timeout_s"]
         self._tolerance_ns = round(values["stamp_future_tolerance_s"] * 1e9)
+        self._time.set_tolerance(values["stamp_future_tolerance_s"])
         self._pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 

@@ -18,9 +18,10 @@ the value); every other refusal carries the schema's message.
 from __future__ import annotations
 
 import array
+import contextlib
 import sys
 import weakref
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +48,7 @@ __all__ = [
     "declare_schema_or_destroy",
     "descriptor_for",
     "diagnostics_message",
+    "noted_signals",
     "param_values",
     "params_files_of",
     "pin_to_cpus",
@@ -160,33 +162,56 @@ def params_files_of(args: Sequence[str]) -> list[Path]:
 
 
 def register_params_files(context: Context, files: Sequence[str | Path]) -> None:
-    """Record the params files the nodes of `context` are started with (run_node, Graph)."""
-    known = _PARAM_FILES.setdefault(context, [])
-    known.extend(Path(f) for f in files if Path(f) not in known)
+    """Record the params files the nodes of `context` are started with (run_node, Graph).
+
+    Replaces what was registered for it before: a re-initialised default Context starts
+    afresh.
+    """
+    out: list[Path] = []
+    for f in files:
+        p = Path(f).resolve()
+        if p not in out:
+            out.append(p)
+    _PARAM_FILES[context] = out
 
 
-def _own_sections(node: Node, files: Sequence[Path]) -> list[tuple[Path, dict[str, Any]]]:
-    """(file, parameters) of every section of `files` that names exactly this node.
+_WILDCARDS = frozenset("*?")
 
-    Sections for several nodes (``/**``, other wildcards) or for other nodes are not the
-    node's own: a name there that it does not have may be another node's.
+
+def _sections(data: Any, path: tuple[str, ...] = ()) -> Iterator[tuple[str, dict[str, Any]]]:
+    """(node key as written, ros__parameters) of every section, nested namespaces included."""
+    if not isinstance(data, dict):
+        return
+    for key, value in data.items():
+        if not isinstance(value, dict):
+            continue
+        here = (*path, str(key).strip("/"))
+        params = value.get("ros__parameters")
+        if isinstance(params, dict):
+            yield "/".join(here), params
+        yield from _sections({k: v for k, v in value.items() if k != "ros__parameters"}, here)
+
+
+def _own_sections(node: Node, files: Sequence[Path]) -> list[tuple[Path, str, dict[str, Any]]]:
+    """(file, section key, parameters) of every section of `files` that names this node.
+
+    A section names the node when its key (namespaces joined by /) is the node's fully
+    qualified name, or its bare name for a node in the root namespace. Sections with
+    wildcards (``/**``) may serve several nodes, and other nodes' sections are not its own:
+    a name there that it does not have may be another node's.
     """
     import yaml
 
-    fqn = node.get_fully_qualified_name()
-    names = {fqn, fqn.lstrip("/")}
+    fqn = node.get_fully_qualified_name().strip("/")
     out = []
     for f in files:
         try:
             data = yaml.safe_load(f.read_text())
         except (OSError, yaml.YAMLError):
-            continue  # rcl has parsed it already, or refused it before the node existed
-        if not isinstance(data, dict):
-            continue
-        for key, section in data.items():
-            params = section.get("ros__parameters") if isinstance(section, dict) else None
-            if str(key) in names and isinstance(params, dict):
-                out.append((f, _flatten(params)))
+            continue  # rcl parsed it already, or refused it before the node existed
+        for key, params in _sections(data):
+            if not _WILDCARDS & set(key) and key == fqn:
+                out.append((f, key, _flatten(params)))
     return out
 
 
@@ -207,15 +232,15 @@ def _unknown_in_own_sections(node: Node, schema: Schema, ignored: Sequence[str])
 
     files = _PARAM_FILES.get(node.context, [])
     problems = []
-    for f, params in _own_sections(node, files):
+    for f, key, params in _own_sections(node, files):
         for name in ignored:
             if name in params:
                 close = difflib.get_close_matches(name, schema.names(), n=1)
                 hint = f" (did you mean {close[0]}?)" if close else ""
                 problems.append(
-                    f"{schema.node}.{name} = {params[name]!r} (in {f}, section "
-                    f"{node.get_name()}): not a parameter of {schema.node}{hint}; its "
-                    f"parameters: {', '.join(schema.names())}")
+                    f"{schema.node}.{name} = {params[name]!r} (in {f}, section {key}): not a "
+                    f"parameter of {schema.node}{hint}; its parameters: "
+                    f"{', '.join(schema.names())}")
     return problems
 
 
@@ -367,6 +392,39 @@ def pin_to_cpus(cpus: str) -> set[int]:
     want = cpu_set(cpus)
     os.sched_setaffinity(0, want)
     return want
+
+
+@contextlib.contextmanager
+def noted_signals(into: list[int] | None = None, *,
+                  interrupt_on_second: bool = False) -> Iterator[list[int]]:
+    """SIGINT and SIGTERM only noted (appended to the list yielded) while the block runs.
+
+    For a main loop that must stop at a safe point and then clean up (drain and close a bag)
+    instead of being interrupted wherever the signal lands, and that rclpy's handlers would
+    not let clean up (they shut the context down first). ``interrupt_on_second``: a second
+    signal raises KeyboardInterrupt, so that a cleanup that hangs can still be stopped. The
+    previous handlers come back afterwards. Outside the main thread (where handlers cannot be
+    set) nothing is installed and the list stays empty.
+    """
+    import signal
+    import threading
+
+    noted = into if into is not None else []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        noted.append(signum)
+        if interrupt_on_second and len(noted) > 1:
+            raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield noted
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def run_node(

@@ -50,10 +50,15 @@ def _info(bag: Path) -> int:
     params = read_parameters(bag)
     print("parameters: " + (", ".join(f"{k} ({len(v)})" for k, v in params.items())
                             if params else "none recorded"))
-    lost = read_custom_data(bag).get("boom_tools.lost", "")
-    if lost:
-        total = sum(int(x.partition("=")[2] or 0) for x in lost.split())
-        print(f"lost:       {total} (reported by DDS while recording)")
+    custom = read_custom_data(bag)
+
+    def total(key: str) -> int:
+        return sum(int(x.partition("=")[2] or 0) for x in custom.get(key, "").split())
+
+    if "boom_tools.lost" in custom:  # written by boom_tools' recorder
+        print(f"lost:       {total('boom_tools.lost')} while recording (per topic the larger "
+              f"of: reported by DDS {total('boom_tools.lost_reported_by_dds')}, gaps in the "
+              f"publication sequence numbers {total('boom_tools.lost_sequence_gaps')})")
     for p in check_bag_types(bag):
         print(f"refused:    {p}")
     return 0

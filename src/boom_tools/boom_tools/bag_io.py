@@ -74,7 +74,7 @@ GRAPH_TOPICS: dict[str, str] = {
     "/platform/motion": "boom_msgs/msg/PlatformMotion",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
-"""Topic → type of the boom graph (README topic table); all RELIABLE, keep last 10, volatile."""
+"""Topic → type of the boom graph (README topic table; QoS there and in `graph_qos`)."""
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 COMPRESSIONS = {
@@ -93,8 +93,17 @@ class BagError(RuntimeError):
     """A bag cannot be written or read as asked; the message says what and why."""
 
 
-def graph_qos(depth: int = 10) -> Qos:
-    """The graph's QoS as rosbag2 stores an offered profile: reliable, keep last, volatile."""
+PUBLISH_DEPTH = 200
+"""History depth of the graph's publishers (boom_sensors.ros_qos.PUBLISH_DEPTH; this module
+imports no ROS; tests/tools/test_bag_cli.py checks they agree)."""
+
+
+def graph_qos(depth: int = PUBLISH_DEPTH) -> Qos:
+    """The graph's QoS as rosbag2 stores an offered profile: reliable, keep last, volatile.
+
+    The depth of the graph's data publishers (its /diagnostics publishers keep 10): what
+    ``ros2 bag play`` offers again when it replays the bag.
+    """
     return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, QosDurability.VOLATILE,
                _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
 
@@ -282,7 +291,8 @@ class SplitBagWriter:
     # --- metadata
     def _write_metadata(self) -> None:
         qos = [{
-            "history": "keep_last", "depth": 10, "reliability": "reliable",
+            # as graph_qos(), which the storage files carry: readers match the two
+            "history": "keep_last", "depth": PUBLISH_DEPTH, "reliability": "reliable",
             "durability": "volatile",
             "deadline": {"sec": _INFINITE.sec, "nsec": _INFINITE.nsec},
             "lifespan": {"sec": _INFINITE.sec, "nsec": _INFINITE.nsec},

@@ -20,6 +20,7 @@ and written to the bag's metadata.
 from __future__ import annotations
 
 import importlib
+import sqlite3
 import sys
 import time
 from collections.abc import Sequence
@@ -42,6 +43,7 @@ from boom_sensors.ros_params import (
     ParameterError,
     declare_schema,
     diagnostics_message,
+    noted_signals,
     reduce_timer_slack,
 )
 
@@ -49,6 +51,10 @@ from .bag_io import PARAMETERS_KEY, BagError, SplitBagWriter, check_writable
 from .recorder import SCHEMA, RecorderCounters, default_bag_name, writer_for
 
 __all__ = ["SCHEMA", "RecorderNode", "main", "message_class"]
+
+STORAGE_ERRORS = (OSError, sqlite3.Error)
+"""What writing a bag raises when the disk fills or the file goes: OSError (MCAP, metadata),
+sqlite3.Error (sqlite3 storage, e.g. 'database or disk is full')."""
 
 
 def message_class(msgtype: str) -> Any:
@@ -200,7 +206,7 @@ class RecorderNode(Node):
         for t, topic, data in batch:
             try:
                 w.write(topic, t, data)
-            except OSError as exc:  # disk full during the run: stop, keep what is written
+            except STORAGE_ERRORS as exc:  # disk full during the run: stop, keep what is written
                 self.write_error = f"writing {self.bag} failed: {exc}; recording stopped"
                 self.get_logger().error(self.write_error)
                 return 0
@@ -275,7 +281,14 @@ class RecorderNode(Node):
             f"{k}={n}" for k, n in self.counters.dds_lost.items())
         w.custom_data["boom_tools.lost_sequence_gaps"] = " ".join(
             f"{k}={n}" for k, n in self.counters.gaps.items())
-        w.close()
+        try:
+            w.close()
+        except STORAGE_ERRORS as exc:  # e.g. the disk filled: the closed split files stay
+            self.write_error = self.write_error or f"closing {self.bag} failed: {exc}"
+            self.get_logger().error(f"closing {self.bag} failed: {exc}; the split files "
+                                    f"closed before stay readable")
+            print(f"recorder: {self.bag}: {self.write_error}", file=sys.stderr)
+            return
         print(f"recorder: {self.bag}: {self.counters.summary()}", file=sys.stderr)
 
     def destroy_node(self) -> None:
@@ -298,8 +311,6 @@ def main(args: Sequence[str] | None = None) -> int:
     taken. Here the signal ends the loop, the node takes what is queued, closes the bag, and
     only then is ROS shut down. Exit status 0, or 2 for invalid parameters / an unwritable bag.
     """
-    import signal
-
     reduce_timer_slack()
     try:
         rclpy.init(args=list(args) if args is not None else None,
@@ -307,32 +318,25 @@ def main(args: Sequence[str] | None = None) -> int:
     except RuntimeError as exc:
         print(f"recorder: cannot start ROS: {exc}", file=sys.stderr)
         return 2
-    stop: list[int] = []
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop.append(signum)
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node: RecorderNode | None = None
-    try:
+    with noted_signals() as stop:
         try:
-            node = RecorderNode()
-        except ParameterError as exc:
-            for problem in exc.problems:
-                print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
-            return 2
-        executor = EventsExecutor(context=node.context)
-        executor.add_node(node)
-        while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.1)
-        executor.shutdown()
-        return 0
-    finally:
-        if node is not None:
-            node.destroy_node()  # takes what is queued, closes the bag
-        rclpy.try_shutdown()
-        for s, h in previous.items():
-            signal.signal(s, h)
+            try:
+                node = RecorderNode()
+            except ParameterError as exc:
+                for problem in exc.problems:
+                    print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
+                return 2
+            executor = EventsExecutor(context=node.context)
+            executor.add_node(node)
+            while rclpy.ok() and not stop:
+                executor.spin_once(timeout_sec=0.1)
+            executor.shutdown()
+            return 0
+        finally:
+            if node is not None:
+                node.destroy_node()  # takes what is queued, closes the bag
+            rclpy.try_shutdown()
 
 
 if __name__ == "__main__":
