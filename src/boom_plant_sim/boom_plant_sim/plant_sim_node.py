@@ -42,7 +42,7 @@ from boom_arc_controller.numeric import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
 from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
+from boom_sensors.ros_params import ParameterError, declare_schema, init_ros
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema, greater_than
@@ -438,11 +438,7 @@ def main(args: list[str] | None = None) -> int:
     """
     from rclpy.executors import ExternalShutdownException
 
-    reduce_timer_slack()
-    try:
-        rclpy.init(args=args)
-    except RuntimeError as exc:
-        print(f"plant_sim: cannot start ROS: {exc}", file=sys.stderr)
+    if not init_ros(args):
         return 2
     node: PlantSimNode | None = None
     try:

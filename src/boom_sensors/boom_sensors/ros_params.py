@@ -23,7 +23,7 @@ import sys
 import weakref
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -48,6 +48,8 @@ __all__ = [
     "declare_schema_or_destroy",
     "descriptor_for",
     "diagnostics_message",
+    "init_ros",
+    "make_node",
     "noted_signals",
     "param_values",
     "params_files_of",
@@ -55,6 +57,8 @@ __all__ = [
     "register_params_files",
     "run_node",
 ]
+
+_N = TypeVar("_N", bound=Node)
 
 _INT64_MIN = -(2**63)
 _INT64_MAX = 2**63 - 1
@@ -427,6 +431,37 @@ def noted_signals(into: list[int] | None = None, *,
             signal.signal(s, h)
 
 
+def init_ros(args: Sequence[str] | None, *, context: Context | None = None,
+             signal_handler_options: Any = None) -> bool:
+    """The start of a node's ``main``: timer slack, ``rclpy.init``, its params files noted.
+
+    ``args``: the command line (None: sys.argv). The ``--params-file`` files are registered
+    for the context, so that `declare_schema` refuses a name the node lacks in its own
+    section. False, with one line on stderr, when ROS cannot start (an unreadable params
+    file, an unknown ROS argument).
+    """
+    reduce_timer_slack()
+    try:
+        rclpy.init(args=list(args) if args is not None else None, context=context,
+                   signal_handler_options=signal_handler_options)
+    except RuntimeError as exc:  # RCLError, UnknownROSArgsError
+        print(f"{Path(sys.argv[0]).name}: cannot start ROS: {exc}", file=sys.stderr)
+        return False
+    register_params_files(context if context is not None else rclpy.get_default_context(),
+                          params_files_of(list(args) if args is not None else sys.argv))
+    return True
+
+
+def make_node(factory: Callable[[], _N]) -> _N | None:
+    """``factory()``; for invalid parameters one line per problem on stderr and None."""
+    try:
+        return factory()
+    except ParameterError as exc:
+        for problem in exc.problems:
+            print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
+        return None
+
+
 def run_node(
     node_factory: Callable[..., Node],
     args: Sequence[str] | None = None,
@@ -450,22 +485,14 @@ def run_node(
         start (unreadable params file, unknown ROS argument) or the parameters are invalid,
         with one line per problem on stderr: ``"<node>: invalid parameters: <problem>"``.
     """
-    reduce_timer_slack()
-    try:
-        rclpy.init(args=list(args) if args is not None else None, context=context)
-    except RuntimeError as exc:  # RCLError, UnknownROSArgsError
-        print(f"{Path(sys.argv[0]).name}: cannot start ROS: {exc}", file=sys.stderr)
+    if not init_ros(args, context=context):
         return 2
-    register_params_files(context if context is not None else rclpy.get_default_context(),
-                          params_files_of(list(args) if args is not None else sys.argv))
     node: Node | None = None
     executor: Executor | None = None
     try:
-        try:
-            node = node_factory() if context is None else node_factory(context=context)
-        except ParameterError as exc:
-            for problem in exc.problems:
-                print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
+        node = make_node(node_factory if context is None
+                         else lambda: node_factory(context=context))
+        if node is None:
             return 2
         executor = executor_factory(context=context)
         executor.add_node(node)

@@ -43,8 +43,9 @@ from boom_sensors.ros_params import (
     ParameterError,
     declare_schema,
     diagnostics_message,
+    init_ros,
+    make_node,
     noted_signals,
-    reduce_timer_slack,
 )
 
 from .bag_io import PARAMETERS_KEY, BagError, SplitBagWriter, check_writable
@@ -311,21 +312,13 @@ def main(args: Sequence[str] | None = None) -> int:
     taken. Here the signal ends the loop, the node takes what is queued, closes the bag, and
     only then is ROS shut down. Exit status 0, or 2 for invalid parameters / an unwritable bag.
     """
-    reduce_timer_slack()
-    try:
-        rclpy.init(args=list(args) if args is not None else None,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    except RuntimeError as exc:
-        print(f"recorder: cannot start ROS: {exc}", file=sys.stderr)
+    if not init_ros(args, signal_handler_options=SignalHandlerOptions.NO):
         return 2
     node: RecorderNode | None = None
     with noted_signals() as stop:
         try:
-            try:
-                node = RecorderNode()
-            except ParameterError as exc:
-                for problem in exc.problems:
-                    print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
+            node = make_node(RecorderNode)
+            if node is None:
                 return 2
             executor = EventsExecutor(context=node.context)
             executor.add_node(node)

@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from boom_sensors.ros_params import ParameterError, declare_schema, reduce_timer_slack
+from boom_sensors.ros_params import ParameterError, declare_schema, init_ros, make_node
 
 from .bag_io import BagError, check_bag_types, read_messages
 from .recorder_node import message_class
@@ -133,19 +133,12 @@ class ReplayNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``replay``: exit 0 at the end of the bag (or Ctrl-C), 2 on bad input."""
-    reduce_timer_slack()
-    try:
-        rclpy.init(args=list(args) if args is not None else None)
-    except RuntimeError as exc:
-        print(f"replay: cannot start ROS: {exc}", file=sys.stderr)
+    if not init_ros(args):
         return 2
     node: ReplayNode | None = None
     try:
-        try:
-            node = ReplayNode()
-        except ParameterError as exc:
-            for problem in exc.problems:
-                print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
+        node = make_node(ReplayNode)
+        if node is None:
             return 2
         executor = EventsExecutor(context=node.context)
         executor.add_node(node)
