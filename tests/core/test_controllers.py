@@ -591,7 +591,8 @@ def test_guard_checks_name_the_field_and_the_allowed_range() -> None:
 
 
 def test_freshness_backward_jump_and_hold_state() -> None:
-    from boom_arc_controller.guard import BackwardJump, Freshness, HoldState
+    from boom_arc_controller.guard import Freshness, HoldState
+    from boom_sensors.clock_jump import BackwardJump
 
     ms = 1_000_000
     f = Freshness(0.005)

@@ -211,8 +211,7 @@ def test_reset_service_restarts_theta_hat_also_with_a_gain_set_in_the_same_perio
             assert cmd is not None and cmd.enabled
         moved = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
         c = ArcConfig()
-        nominal = [min(max(x, lo), hi) for x, lo, hi in zip(
-            c.theta_nominal(), c.theta_min, c.theta_max, strict=True)]
+        nominal = c.clip_theta(c.theta_nominal())
 
         def dist(theta: list[float]) -> float:
             return sum(abs(x - n) / (hi - lo) for x, n, lo, hi in zip(
@@ -223,7 +222,7 @@ def test_reset_service_restarts_theta_hat_also_with_a_gain_set_in_the_same_perio
         assert resp.success and "restarts at the next period" in resp.message
         k1 = b.controller.values["arc.k1"]
         assert b.controller.set_parameters([Parameter("arc.k1", value=1.5 * k1)])[0].successful
-        assert cmd is not None
+        assert cmd is not None  # for mypy: the loop's last command
         u_before = cmd.voltage_v  # period 1200's
         cmd = b.period(1201 * DT_NS, y_m=0.002 * math.sin(12.01), roll_rad=0.02)
         assert cmd is not None and cmd.enabled
@@ -247,9 +246,7 @@ def test_backward_clock_jump_resets_theta_hat_and_the_nodes_go_on() -> None:
             cmd = b.period(t, y_m=0.002 * math.sin(k * 0.01), roll_rad=0.02)
             assert cmd is not None and cmd.enabled
         moved = list(b.controller.supervisor.controller.theta_hat)  # type: ignore[attr-defined]
-        nominal = [min(max(x, lo), hi) for x, lo, hi in zip(
-            ArcConfig().theta_nominal(), ArcConfig().theta_min, ArcConfig().theta_max,
-            strict=True)]
+        nominal = ArcConfig().clip_theta(ArcConfig().theta_nominal())
         assert moved != nominal
         t_back = 100_000_000
 

@@ -17,6 +17,7 @@ Backstepping: z1 = x1 − x1d, z2 = x2 − ẋ1d + k1 z1, z3 = x3 − α2,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
@@ -226,6 +227,11 @@ class ArcConfig:
         if any(lo >= hi for lo, hi in zip(self.theta_min, self.theta_max, strict=True)):
             raise ValueError("ArcConfig.theta_min must be below theta_max elementwise")
 
+    def clip_theta(self, theta: Sequence[float]) -> list[float]:
+        """θ clipped element by element into [theta_min, theta_max] (floats)."""
+        return [min(max(float(t), lo), hi)
+                for t, lo, hi in zip(theta, self.theta_min, self.theta_max, strict=True)]
+
     def theta_nominal(self) -> tuple[float, float, float, float]:
         """θ from the nominal hydraulic model: [B/m, A_f/m, f_n/m, C_t]."""
         h = self.hydraulics
@@ -246,11 +252,7 @@ class ArcController:
         self.config = config
         self.dt_s = dt_s
         self._ops = ops
-        th0 = config.theta_nominal()
-        self.theta_hat = [
-            zeros * 0.0 + min(max(t, lo), hi)
-            for t, lo, hi in zip(th0, config.theta_min, config.theta_max, strict=True)
-        ]
+        self.theta_hat = [zeros * 0.0 + t for t in config.clip_theta(config.theta_nominal())]
         h = config.hydraulics
         self._f1, self._f2, self._g0 = h.f1, h.f2, h.g0
         self._a_over_m = h.area_m2 / h.moving_mass_kg

@@ -12,8 +12,9 @@ Every input message of the two nodes passes through here before it is used:
 
 A rejection is a `Rejection` (its kind and one line saying what was wrong and what is allowed);
 `RejectionCounters` counts them per input and kind for /diagnostics. `Freshness` keeps the
-stamp of the newest good message of one input, `BackwardJump` notices the clock going back
-(a replayed bag that loops), `HoldState` the hold/re-engage transitions.
+stamp of the newest good message of one input, `HoldState` the hold/re-engage transitions
+(`boom_sensors.clock_jump.BackwardJump` notices the clock going back: a replayed bag that
+loops).
 """
 
 from __future__ import annotations
@@ -23,13 +24,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from boom_sensors.clock_jump import BackwardJump
-
 from .nominal import HydraulicModel
 
 __all__ = [
     "REJECTION_KINDS",
-    "BackwardJump",
     "Checked",
     "Freshness",
     "HoldState",

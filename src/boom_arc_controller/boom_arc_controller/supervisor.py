@@ -157,11 +157,8 @@ class ControllerSupervisor:
                 new = self._make(cfg)
                 if keep_arc:  # a gain change keeps what the adaptation has learned,
                     # inside the (new) projection bounds from the first step on
-                    lo, hi = cfg.arc.theta_min, cfg.arc.theta_max
-                    new.theta_hat = [  # type: ignore[attr-defined]
-                        min(max(t, a), b) for t, a, b in zip(
-                            self.controller.theta_hat,  # type: ignore[attr-defined]
-                            lo, hi, strict=True)]
+                    new.theta_hat = cfg.arc.clip_theta(  # type: ignore[attr-defined]
+                        self.controller.theta_hat)  # type: ignore[attr-defined]
                 self.switches += 1
             else:
                 new = self.controller

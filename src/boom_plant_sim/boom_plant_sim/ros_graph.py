@@ -159,9 +159,9 @@ class Graph:
         # holds for it; boom_graph's main stops the run itself (_SIGNALLED)
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
+        order = NODES[:-1] + (STANDBY_NODES if standby else ()) + NODES[-1:]
         # a name in a node's own section of the config file it gets that it lacks is refused
-        names = ([n for n, _, _ in NODES] + (["recorder"] if recorder is not None else [])
-                 + ([n for n, _, _ in STANDBY_NODES] if standby else []))
+        names = [n for n, _, _ in order] + (["recorder"] if recorder is not None else [])
         register_params_files(self.context, [config_dir / f"{n}.yaml" for n in names
                                              if (config_dir / f"{n}.yaml").is_file()])
         self.nodes: dict[str, Any] = {}
@@ -183,7 +183,6 @@ class Graph:
             values = dict(overrides or {})
             if standby:
                 remaps, values = standby_setup(config_dir, values)
-            order = NODES[:-1] + (STANDBY_NODES if standby else ()) + NODES[-1:]
             for name, module, cls in order:  # the plant last: it publishes its first sample
                 node_cls = getattr(importlib.import_module(module), cls)
                 params = [Parameter(k, value=v) for k, v in values.get(name, {}).items()]

@@ -51,7 +51,7 @@ from sensor_msgs.msg import Range
 from boom_msgs.msg import RollEstimate
 from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_clock import JumpWatchedClock
+from boom_sensors.ros_clock import JumpWatchedClock, now_ns_of
 from boom_sensors.ros_params import declare_schema_or_destroy, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
@@ -233,7 +233,7 @@ class RollEstimatorNode(Node):
         self.dropped_after_jump = 0
         self._jumped_from_ns: int | None = None
         self._leftover_slots: set[int] = set()  # inputs that may still send the old pass
-        self._tolerance_ns = round(v["stamp_future_tolerance_s"] * 1e9)
+        self._now_ns = now_ns_of(self.get_clock())
         self._time = JumpWatchedClock(self, self._reset_after_jump,
                                        v["stamp_future_tolerance_s"])
         self._pub = ViewedPublisher(self, RollEstimate, v["output_topic"], PUBLISH_QOS,
@@ -267,25 +267,18 @@ class RollEstimatorNode(Node):
         if self._jumped_from_ns is not None and now >= self._jumped_from_ns:
             self._leftover_slots.clear()  # the clock is back where it jumped from
             return True
-        if stamp_ns(msg) - now > self._tolerance_ns:
+        if stamp_ns(msg) - now > self._time.tolerance_ns:
             self.dropped_after_jump += 1
             return False
         self._leftover_slots.discard(slot)  # this input's new pass has begun
         return True
 
     def _reset_after_jump(self, now_ns: int) -> None:
-        from_ns = self._time.jumped_from_ns or now_ns
+        from_ns = self._time.jumped_from_ns
+        assert from_ns is not None  # set by JumpWatchedClock before it calls this
         self.time_jumps += 1
         self.pairer.restart()
-        old = self.estimator
-        new = self.estimator = HealthEstimator(len(self.names), old.config)
-        # the counts go on, those of the diagnostics window too (faults seen before the jump
-        # stay in the next report)
-        for name in ("periods", "held", "invalid", "single", "window_periods", "window_held",
-                     "window_invalid", "window_single"):
-            setattr(new, name, getattr(old, name))
-        for tr_old, tr_new in zip(old.tracks, new.tracks, strict=True):
-            tr_new.counts, tr_new.window = tr_old.counts, tr_old.window
+        self.estimator.restart()
         self._last = None
         self._last_state = None  # report at the first period after the jump
         self._jumped_from_ns = max(from_ns, self._jumped_from_ns or from_ns)
@@ -300,7 +293,6 @@ class RollEstimatorNode(Node):
             self.estimator.clear_centre()  # fitted with the old positions
         self.estimator.config = health_config(values)
         self.pairer.timeout_s = values["pairing_timeout_s"]
-        self._tolerance_ns = round(values["stamp_future_tolerance_s"] * 1e9)
         self._time.set_tolerance(values["stamp_future_tolerance_s"])
         self._pub.set_view_rate(values["view_rate_hz"])
         self.values = values
@@ -314,7 +306,7 @@ class RollEstimatorNode(Node):
         positions = v["sensor_positions_m"]
         readings = [None if m is None else raw_reading(m, f)
                     for m, f in zip(msgs, self.frames, strict=True)]
-        clock_ns = self.get_clock().now().nanoseconds
+        clock_ns = self._now_ns()
         sample = self.estimator.step(t_ns, readings, positions, clock_ns)
         stamp = next(m for m in msgs if m is not None).header.stamp
         out = RollEstimate()

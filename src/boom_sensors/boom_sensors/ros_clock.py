@@ -17,7 +17,7 @@ from rclpy.duration import Duration
 
 from .clock_jump import BackwardJump
 
-__all__ = ["BackwardJump", "JumpWatchedClock", "now_ns_of"]
+__all__ = ["JumpWatchedClock", "now_ns_of"]
 
 
 def now_ns_of(clock: Any) -> Callable[[], int]:
@@ -58,6 +58,11 @@ class JumpWatchedClock:
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=False),
             post_callback=self._on_jump)
+
+    @property
+    def tolerance_ns(self) -> int:
+        """Backward steps up to this (ns) are not a jump."""
+        return self._watch.tolerance_ns
 
     def set_tolerance(self, tolerance_s: float) -> None:
         """Change the tolerance (a parameter set)."""

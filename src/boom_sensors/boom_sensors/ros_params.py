@@ -179,11 +179,11 @@ def register_params_files(context: Context, files: Sequence[str | Path]) -> None
     _PARAM_FILES[context] = out
 
 
-_WILDCARDS = frozenset("*?")
-
-
 def _sections(data: Any, path: tuple[str, ...] = ()) -> Iterator[tuple[str, dict[str, Any]]]:
-    """(node key as written, ros__parameters) of every section, nested namespaces included."""
+    """(node key, ros__parameters) of every section, nested namespaces included.
+
+    The key is the namespaces and the name joined by /, without a leading /.
+    """
     if not isinstance(data, dict):
         return
     for key, value in data.items():
@@ -214,7 +214,7 @@ def _own_sections(node: Node, files: Sequence[Path]) -> list[tuple[Path, str, di
         except (OSError, yaml.YAMLError):
             continue  # rcl parsed it already, or refused it before the node existed
         for key, params in _sections(data):
-            if not _WILDCARDS & set(key) and key == fqn:
+            if key == fqn:  # a name has no wildcards: /** and the like never match
                 out.append((f, key, _flatten(params)))
     return out
 

@@ -205,14 +205,25 @@ class HealthEstimator:
             raise ValueError(f"n_sensors = {n_sensors}: the roll needs at least 2 sensors")
         self.config = config or HealthConfig()
         self.tracks = [SensorTrack() for _ in range(n_sensors)]
+        self.periods = self.held = self.invalid = self.single = 0
+        self.window_periods = self.window_held = self.window_invalid = self.window_single = 0
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget everything that keeps time, keep the counters (a backward clock jump).
+
+        Each sensor's class, last good reading, stuck and spike references, the rate, the
+        good-estimate hold and the centre height start again as at construction; the counts
+        (also those of the diagnostics window) go on.
+        """
+        for i, tr in enumerate(self.tracks):
+            self.tracks[i] = SensorTrack(counts=tr.counts, window=tr.window)
         self.roll_rad = 0.0
         self._rate_ns: int | None = None
         self._good_ns: int | None = None
         self._centre_m: float | None = None
         self._centre_ns: int | None = None
         self._source: int | None = None
-        self.periods = self.held = self.invalid = self.single = 0
-        self.window_periods = self.window_held = self.window_invalid = self.window_single = 0
 
     def reset_rate(self) -> None:
         """Forget the previous roll for the rate (e.g. after the sensor positions changed)."""

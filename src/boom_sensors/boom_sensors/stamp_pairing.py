@@ -126,12 +126,8 @@ class LiveSlotPairer:
         self._max = max_pending
         self._clock = clock
         self._pending: dict[int, tuple[list[Any], float]] = {}
-        self._last = -1
-        self._last_slots: set[int] = set()
-        self._newest = [-1] * n_inputs
-        self.live = [True] * n_inputs
-        self.started = False
         self.dropped = self.completed = self.repeats = self.partial = self.late = 0
+        self.restart()
 
     def put(self, slot: int, msg: Any) -> None:
         """Add a message for input ``slot``."""
@@ -166,7 +162,7 @@ class LiveSlotPairer:
         self.dropped += len(self._pending)
         self._pending.clear()
         self._last = -1
-        self._last_slots = set()
+        self._last_slots: set[int] = set()
         self._newest = [-1] * self._n
         self.live = [True] * self._n
         self.started = False

@@ -57,6 +57,7 @@ __all__ = [
     "read_custom_data",
     "read_messages",
     "read_parameters",
+    "read_topics",
     "stamp_ns_of_cdr",
 ]
 
@@ -370,6 +371,15 @@ def read_messages(path: Path, topics: Sequence[str] | None = None) -> Iterator[B
             return
         for conn, t, data in reader.messages(connections=conns):
             yield BagMessage(conn.topic, conn.msgtype, int(t), bytes(data))
+    finally:
+        reader.close()
+
+
+def read_topics(path: Path) -> dict[str, str]:
+    """Topic → type of every connection of the bag."""
+    reader = _open_reader(path)
+    try:
+        return {c.topic: c.msgtype for c in reader.connections}
     finally:
         reader.close()
 

@@ -227,9 +227,7 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
         TraceError: The bag cannot be opened, has a read topic of a wrong or mismatched type
             (the message names the topic and the type) or holds no roll topic.
     """
-    from rosbags.rosbag2 import Reader
-
-    from .bag_io import BagError, check_bag_types
+    from .bag_io import BagError, check_bag_types, read_messages, read_topics
     from .typestore import typestore
 
     bag = Path(path)
@@ -251,23 +249,16 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
     # Decoded with this stack's definitions (the check above: the bag's are the same), not
     # with the bag's own, so a foreign topic the trace does not read plays no part.
     store = typestore()
-    reader = Reader(bag)
     try:
-        reader.open()
-    except Exception as exc:  # rosbags raises ReaderError and storage errors
-        raise TraceError(f"{bag}: not a readable rosbag2 bag: {exc}") from None
-    try:
-        bag_topics = sorted({c.topic for c in reader.connections})
-        conns = [c for c in reader.connections if c.topic in TOPICS]
-        # an empty connection list would mean "all connections" to rosbags
-        for conn, _ts, raw in reader.messages(connections=conns) if conns else ():
+        bag_topics = sorted(read_topics(bag))
+        for msg in read_messages(bag, list(TOPICS)):
             try:
-                m: Any = store.deserialize_cdr(raw, conn.msgtype)
+                m: Any = store.deserialize_cdr(msg.data, msg.msgtype)
             except Exception as exc:  # truncated or corrupt CDR: rosbags raises several kinds
-                raise TraceError(f"{bag}: a {conn.msgtype} message on {conn.topic} cannot be "
+                raise TraceError(f"{bag}: a {msg.msgtype} message on {msg.topic} cannot be "
                                  f"decoded: {exc}") from None
             t = _stamp_s(m)
-            topic = conn.topic
+            topic = msg.topic
             if topic == "/sim/truth":
                 put("roll_to_target_rad", t, m.roll_to_target_rad)
                 put("boom_roll_rad", t, m.boom_roll_rad)
@@ -295,8 +286,9 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
                     put(f"platform_{dof}", t, getattr(m, dof))
             else:
                 put("height_left_m" if topic.endswith("left") else "height_right_m", t, m.range)
-    finally:
-        reader.close()
+    except BagError as exc:
+        reason = str(exc).removeprefix(f"{bag}: ")
+        raise TraceError(f"{bag}: not a readable rosbag2 bag: {reason}") from None
     ch = {name: Channel(_arr(ts), _arr(vs)) for name, (ts, vs) in cols.items()}
     # fall-backs for bags of a real sprayer (no /sim/truth)
     for name, alt in (("roll_to_target_rad", "roll_measured_rad"), ("stroke_m", "position_m"),
