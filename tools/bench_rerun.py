@@ -41,6 +41,12 @@ run without the view of the same repeat).
 for the noise of the comparison: printed are how far the two runs without the view differ, and
 in how many repeats the view's run used more executor CPU per period than both runs without it,
 with the chance of that many with no effect at all (one in three per repeat).
+
+    .venv/bin/python tools/bench_rerun.py --view process --control --load 0.05 [--graph-cpus 0 ...]
+
+``--load DUTY`` (with ``--control``): each repeat also runs without the view but with a process
+that spins DUTY of each 10 ms on the view's CPUs: what a load of the view's size there costs
+the loop whatever it does, against what the view costs.
 """
 
 from __future__ import annotations
@@ -100,6 +106,29 @@ def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,
          "-p", f"rate_hz:={rate_hz}", "-p", "viewer:=none",
          "-p", f"decimated:={'true' if decimated else 'false'}"],
         env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)), stderr=subprocess.PIPE, text=True)
+
+
+LOAD = "a load like the view's"
+"""--load: the label of the run with a stand-in for the view's CPU use and no view."""
+
+_LOAD_LOOP = """
+import sys, time
+busy, period = float(sys.argv[1]), float(sys.argv[2])
+t = time.perf_counter()
+while True:
+    end = t + busy
+    while time.perf_counter() < end:
+        pass
+    t += period
+    time.sleep(max(t - time.perf_counter(), 0.0))
+"""
+
+
+def _start_load(duty: float, cpus: str) -> subprocess.Popen[bytes]:
+    """A process that spins ``duty`` of each 10 ms and sleeps the rest (on ``cpus``): the
+    view's CPU use at its wake-up rate (100 Hz polls), without DDS, rerun or the view."""
+    return subprocess.Popen((["taskset", "-c", cpus] if cpus else []) +
+                            [sys.executable, "-c", _LOAD_LOOP, str(duty * 0.01), "0.01"])
 
 
 def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str,
@@ -346,11 +375,14 @@ CONTROL = "without, again"
 """--control: the label of the second run without the view in each repeat (an A/A control)."""
 
 
-def _cases(reads: str, control: bool = False) -> list[tuple[str, bool | None]]:
+def _cases(reads: str, control: bool = False,
+           load: bool = False) -> list[tuple[str, bool | None]]:
     """(label, decimated or None for no view) of one repeat, in the order they run."""
     views = [(r, READS[r]) for r in READS if reads in (r, "both")]
     again = [(CONTROL, None)] if control else []
-    return [("without", None), *again, *((f"view reads {r}", d) for r, d in views)]
+    stand_in = [(LOAD, None)] if load else []
+    return [("without", None), *again, *stand_in,
+            *((f"view reads {r}", d) for r, d in views)]
 
 
 def main_process(args: argparse.Namespace) -> None:
@@ -378,7 +410,7 @@ def main_process(args: argparse.Namespace) -> None:
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
     if args.repeats < 1:
         return  # --repeats 0: the publication cost only
-    cases = _cases(args.reads, args.control)
+    cases = _cases(args.reads, args.control, args.load > 0)
     for label, decimated in cases[1:]:
         if decimated is not None:
             print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
@@ -388,14 +420,21 @@ def main_process(args: argparse.Namespace) -> None:
             turn = rep % len(cases)  # rotate the order: a drift of the machine hits each case
             for label, decimated in cases[turn:] + cases[:turn]:
                 with_view = decimated is not None
-                m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
-                                Path(tmp), args.view_nice, bool(decimated), args.period_s,
-                                args.view_cpus)
+                load = _start_load(args.load, args.view_cpus) if label == LOAD else None
+                try:
+                    m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
+                                    Path(tmp), args.view_nice, bool(decimated), args.period_s,
+                                    args.view_cpus)
+                finally:
+                    if load is not None:
+                        load.kill()
+                        load.wait()
                 rows[(rep + 1, label)] = m
                 pin = f", CPUs {args.view_cpus}" if args.view_cpus else ""
                 what = (f"with rerun_view as its own process ({args.sources}, "
                         f"{args.rate_hz:g} Hz, nice {args.view_nice}{pin}, {label})" if with_view
-                        else "without rerun_view")
+                        else f"without rerun_view, {100 * args.load:g} % of a core spun"
+                        f"{pin} instead" if label == LOAD else "without rerun_view")
                 extra = ""
                 if with_view:
                     v = m["view_counters"]
@@ -498,6 +537,11 @@ def main() -> None:
     ap.add_argument("--control", action="store_true",
                     help="--view process: each repeat also runs a second time without the view "
                          "(an A/A control: how far two runs differ with no view at all)")
+    ap.add_argument("--load", type=float, default=0.0, metavar="DUTY",
+                    help="--view process --control: each repeat also runs without the view "
+                         "but with a process that spins DUTY of a core (e.g. 0.05, the view's "
+                         "share) at 100 Hz on the view's CPUs: what any such load there costs "
+                         "the loop, apart from what the view does")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
@@ -509,6 +553,10 @@ def main() -> None:
                          "the copies); both: each repeat runs without, with copies and with "
                          "full-rate, in an order rotated per repeat (--view process only)")
     args = ap.parse_args()
+    if not 0.0 <= args.load < 1.0:
+        raise SystemExit(f"bench_rerun: --load {args.load}: a duty in [0, 1)")
+    if args.load and not args.control:
+        raise SystemExit("bench_rerun: --load needs --control (its summary compares the runs)")
     if args.view == "process":
         return main_process(args)
     if args.reads == "both":
