@@ -481,3 +481,23 @@ def test_new_sensor_positions_forget_the_centre_height() -> None:
     est.step(0, [rd(0.6), rd(0.5)], POS2)
     est.clear_centre()
     assert est.step(MS // 2, [rd(math.nan), rd(0.5)], POS2).state == "held"
+
+
+def test_leftover_filter_drops_the_old_pass_per_input_until_its_new_pass_begins() -> None:
+    from boom_sensors.clock_jump import LeftoverFilter
+
+    ms = 1_000_000
+    tol = 20 * ms
+    f = LeftoverFilter(2)
+    assert f.admit(0, 900 * ms, 0, tol)  # no jump yet: everything passes
+    f.jumped(1000 * ms)  # the clock went back from 1 s to 0
+    assert not f.admit(0, 990 * ms, 1 * ms, tol)  # queued before the jump: dropped
+    assert not f.admit(1, 995 * ms, 1 * ms, tol)
+    assert f.admit(0, 1 * ms, 1 * ms, tol)  # input 0's new pass begins
+    assert f.admit(0, 999 * ms, 2 * ms, tol)  # then input 0 is judged by the stamp checks
+    assert not f.admit(1, 999 * ms, 2 * ms, tol)  # input 1 still sends the old pass
+    assert f.admit(1, 1010 * ms, 1000 * ms, tol)  # the clock is back where it jumped from
+    assert f.dropped == 3
+    f.jumped(500 * ms)  # a second, shorter loop: waits for the later of the two points
+    assert not f.admit(0, 800 * ms, 600 * ms, tol)
+    assert f.admit(1, 800 * ms, 1000 * ms, tol)

@@ -3,7 +3,9 @@
 Pairs ``/boom/cylinder/setpoint`` with ``/boom/cylinder/state`` of the same stamp and publishes
 ``/boom/valve/command`` (boom_msgs/ValveCommand, same stamp) and, every ``status_every``
 periods, ``/boom/controller/status``. The control law is boom_arc_controller.controllers behind
-boom_arc_controller.supervisor.ControllerSupervisor (bumpless switching and re-tuning).
+boom_arc_controller.supervisor.ControllerSupervisor (bumpless switching and re-tuning); what is
+commanded each period (the law, a hold, monitor, a re-engage) is decided by the ROS-free
+boom_arc_controller.controller_stage.ControllerStage.
 Service ``~/reset`` (std_srvs/Trigger) restarts the active law (θ̂, integrator) bumplessly.
 
 Hold (docs/SAFETY_CONTROLLER.md): the command is 0 V with ``enabled = false`` and
@@ -26,7 +28,6 @@ from __future__ import annotations
 
 import re
 import sys
-from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
@@ -44,11 +45,11 @@ from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
+from .controller_stage import VALVE_NOT_APPLIED, Command, ControllerStage
 from .controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
 from .guard import (
     Checked,
     Freshness,
-    HoldState,
     InputBounds,
     Rejection,
     RejectionCounters,
@@ -60,7 +61,7 @@ from .guard import (
 )
 from .ros_time import JumpWatchedClock, restart_if_due
 from .setpoint import SetpointSample
-from .supervisor import ControllerSupervisor, SupervisorConfig
+from .supervisor import SupervisorConfig
 from .valve_driver_node import valve_command_msg
 
 __all__ = ["SCHEMA", "ControllerNode", "main", "supervisor_config"]
@@ -158,8 +159,8 @@ RELIABLE = SUBSCRIBE_QOS
 FOLLOWED = frozenset(p.name for p in SCHEMA.params if not p.read_only)
 """What follow_node copies: every parameter that may change at run time."""
 SETPOINT, STATE = 0, 1
-VALVE_NOT_APPLIED = ("valve not driven (/boom/valve/applied enabled = false: disabled, watchdog, "
-                     "override, monitor-only or stroke soft limit)")
+_MODES = {"active": ControllerStatus.MODE_ACTIVE, "hold": ControllerStatus.MODE_HOLD,
+          "monitor": ControllerStatus.MODE_MONITOR}
 
 
 def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
@@ -179,24 +180,21 @@ def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
 
 
 class ControllerNode(Node):
-    """Thin wrapper around ControllerSupervisor and the input guards."""
+    """Thin wrapper around ControllerStage and the input guards."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self.supervisor = ControllerSupervisor(supervisor_config(v), v["control_period_s"])
+        self.stage = ControllerStage(supervisor_config(v), v["control_period_s"])
+        self.supervisor = self.stage.supervisor
+        self.hold = self.stage.hold
         self.bounds = InputBounds()
         self.counters = RejectionCounters()
-        self.hold = HoldState()
         self.time_jumps = 0
-        self.valve_not_applied = False
-        """True while the driver does not apply the commands sent with enabled = true."""
         self._fresh = (Freshness(v["setpoint_timeout_s"]), Freshness(v["state_timeout_s"]))
-        self._sent_enabled: deque[int] = deque(maxlen=64)
         self._last_out_ns = -1
         self._count = 0
-        self._shadow_u = 0.0
         self.pub_cmd = intra.create_publisher(self, ValveCommand, "/boom/valve/command",
                                               PUBLISH_QOS)
         self.pub_status = self.create_publisher(ControllerStatus, "/boom/controller/status",
@@ -243,7 +241,7 @@ class ControllerNode(Node):
         return response
 
     def _apply(self, values: dict[str, Any]) -> None:
-        self.supervisor.request(supervisor_config(values))
+        self.stage.reconfigure(supervisor_config(values))
         self.values = values
 
     def _on_followed(self, event: ParameterEvent) -> None:
@@ -276,30 +274,20 @@ class ControllerNode(Node):
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1
-        self.supervisor.reset_after_time_jump()
+        self.stage.reset_after_time_jump()
         self.pairer = self._new_pairer()
         self._last_out_ns = -1
-        self._sent_enabled.clear()
-        self.valve_not_applied = False
         for f in self._fresh:
             f.reset(now_ns)
         self.get_logger().warning(
             f"clock jumped back to {now_ns * 1e-9:.6f} s: θ̂, integrator and observer reset "
             f"(jump {self.time_jumps})")
-        self.hold.hold("clock jumped back")
         self._diagnostics(self._cmd.header.stamp)
 
     # --- inputs
     def _on_applied(self, msg: ValveCommand) -> None:
-        key = stamp_ns(msg)
-        sent = self._sent_enabled
-        if not (sent and sent[-1] == key) and key not in sent:  # usually the latest one
-            return  # not a command of ours that asked to drive the valve
-        if not msg.enabled and not self.valve_not_applied:
-            self.valve_not_applied = True
+        if self.stage.applied(stamp_ns(msg), bool(msg.enabled)):
             self.get_logger().warning(f"controller holds: {VALVE_NOT_APPLIED}")
-        elif msg.enabled and self.valve_not_applied:
-            self.valve_not_applied = False  # re-engages at the next period
 
     def _check(self, slot: int, msg: Any) -> Rejection | None:
         b, v = self.bounds, self.values
@@ -359,54 +347,39 @@ class ControllerNode(Node):
         restart_if_due(self._timer, self._period_ns)  # a good period
         sample = SetpointSample(sp.position_m, sp.velocity_m_s, sp.acceleration_m_s2,
                                 sp.jerk_m_s3, 0.0)
-        if self.valve_not_applied:
-            self._publish_hold(sp.header.stamp, key, VALVE_NOT_APPLIED, state, sample,
-                               request_valve=True)
-            return
-        if self.hold.run():
-            self.supervisor.reengage(0.0)  # the valve had 0 V during the hold
+        command = self.stage.run(sample, state.position_m, state.load_pressure_pa)
+        if command.entered_hold:
+            self.get_logger().warning(f"controller holds: {self.hold.reason}")
+        elif command.reengaged:
             self.get_logger().info("controller re-engages from 0 V")
-            self._transition = True
-        u = self.supervisor.step(sample, state.position_m, state.load_pressure_pa)
-        self._shadow_u = u
-        self._publish_command(sp.header.stamp, key, u, True)
+        self._publish_command(sp.header.stamp, key, command)
 
-    def _publish_hold(self, stamp: Any, key: int, reason: str, state: Any = None,
-                      sample: SetpointSample | None = None, request_valve: bool = False) -> None:
-        """Valve null for this period; θ̂ and integrators frozen.
-
-        ``request_valve``: the driver does not apply our commands; send 0 V with enabled =
-        true so it may drive the valve again at any period, from 0 V (no bump).
-        """
-        if state is not None:
-            self._shadow_u = self.supervisor.hold_step(sample, state.position_m,
-                                                       state.load_pressure_pa)
+    def _publish_hold(self, stamp: Any, key: int, reason: str, state: Any = None) -> None:
+        """Valve null for this period (ControllerStage.hold_period); ``state``: a good one."""
+        if state is None:
+            command = self.stage.hold_period(reason)
         else:
-            self._shadow_u = self.supervisor.hold_step(None, None, None)
-        entered = self.hold.hold(reason)
-        if entered:
+            command = self.stage.hold_period(reason, None, state.position_m,
+                                             state.load_pressure_pa)
+        if command.entered_hold:
             self.get_logger().warning(f"controller holds: {reason}")
-        self._transition = entered or self._transition
-        self._publish_command(stamp, key, 0.0, request_valve)
+        self._publish_command(stamp, key, command)
 
-    def _publish_command(self, stamp: Any, key: int, u: float, enabled: bool) -> None:
+    def _publish_command(self, stamp: Any, key: int, command: Command) -> None:
         cmd = self._cmd = valve_command_msg()  # new each period (valve_command_msg)
         cmd.header.stamp = stamp
-        cmd.voltage_v = float(u)
-        cmd.saturated = enabled and abs(u) >= self.values["max_voltage_v"]
-        cmd.enabled = enabled
+        cmd.voltage_v = float(command.voltage_v)
+        cmd.saturated = command.saturated
+        cmd.enabled = command.enabled
         self.pub_cmd.publish(cmd)
         self._last_out_ns = key
-        if enabled:
-            self._sent_enabled.append(key)
+        self.stage.sent(key, command)
         self._count += 1
-        transition, self._transition = self._transition, False
+        transition = command.entered_hold or command.reengaged
         if transition or self._count % self.values["status_every"] == 0:
             self._status(stamp)
         if transition or self._count % self.values["diagnostics_every_periods"] == 0:
             self._diagnostics(stamp)
-
-    _transition = False
 
     def _status(self, stamp: Any) -> None:
         st = self.supervisor.status()
@@ -414,21 +387,19 @@ class ControllerNode(Node):
         msg = ControllerStatus()
         msg.header.stamp = stamp
         msg.controller = st["controller"]
-        msg.mode = ((ControllerStatus.MODE_MONITOR if h.reason == VALVE_NOT_APPLIED
-                     else ControllerStatus.MODE_HOLD) if h.holding
-                    else ControllerStatus.MODE_ACTIVE)
+        msg.mode = _MODES[self.stage.mode]
         msg.z1_m = float(st.get("z1_m", 0.0))
         msg.z2_m_s = float(st.get("z2_m_s", 0.0))
         msg.z3 = float(st.get("z3_m_s2", 0.0))
         msg.theta_hat = [float(x) for x in st.get("theta_hat", [])]
-        msg.control_v = float(self._shadow_u)
+        msg.control_v = float(self.stage.shadow_v)
         msg.holding = h.holding
         msg.hold_reason = h.reason
         self.pub_status.publish(msg)
 
     def _diagnostics(self, stamp: Any) -> None:
         level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {
-            "periods": self._count, "valve_not_applied": self.valve_not_applied,
+            "periods": self._count, "valve_not_applied": self.stage.valve_not_applied,
             "pairing_dropped": self.pairer.dropped})
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: input guard", "boom_roll_controller", level, message,

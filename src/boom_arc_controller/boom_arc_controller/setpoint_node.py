@@ -1,8 +1,10 @@
 """setpoint: measured roll to target -> desired cylinder trajectory (position .. jerk).
 
 Pairs ``/boom/roll`` (boom_msgs/RollEstimate) with ``/boom/cylinder/state`` of the same stamp
-and publishes ``/boom/cylinder/setpoint`` (boom_msgs/CylinderSetpoint) with that stamp. The
-algorithm is boom_arc_controller.setpoint.SetpointGenerator; the input checks are
+and publishes ``/boom/cylinder/setpoint`` (boom_msgs/CylinderSetpoint) with that stamp. What
+is published each period (trajectory, cylinder at rest, restarts, the stroke limit) is decided
+by the ROS-free boom_arc_controller.setpoint_supervisor.SetpointSupervisor around the
+algorithm, boom_arc_controller.setpoint.SetpointGenerator; the input checks are
 boom_arc_controller.guard (docs/SAFETY_CONTROLLER.md).
 
 Hold: the setpoint is published with ``valid = false`` (the controller then nulls the valve)
@@ -54,9 +56,9 @@ from .guard import (
     guard_report,
 )
 from .nominal import SuspensionModel
-from .numeric import SCALAR_OPS
 from .ros_time import JumpWatchedClock, restart_if_due
-from .setpoint import ReengageBlend, SetpointConfig, SetpointGenerator, SetpointSample
+from .setpoint import SetpointConfig
+from .setpoint_supervisor import SetpointSupervisor
 
 __all__ = ["SCHEMA", "SetpointNode", "main"]
 
@@ -114,13 +116,13 @@ def _setpoint_msg() -> CylinderSetpoint:
 
 
 class SetpointNode(Node):
-    """Thin wrapper around SetpointGenerator and the input guards."""
+    """Thin wrapper around SetpointSupervisor and the input guards."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("setpoint", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self.generator = self._make(v)
+        self.stage = SetpointSupervisor(v["control_period_s"], *self._make(v))
         self.bounds = InputBounds()
         self.counters = RejectionCounters()
         self.hold = HoldState()
@@ -128,11 +130,6 @@ class SetpointNode(Node):
         self._fresh = (Freshness(v["roll_timeout_s"]), Freshness(v["state_timeout_s"]))
         self._engaged = True  # the valve drives the controller's commands (/boom/valve/applied)
         self._applied_ns = -1
-        self._model_stale = False
-        self._filter_stale = False
-        self._last_stroke_m: float | None = None
-        self._disengaged = False
-        self.blend = ReengageBlend(v["reengage_time_s"], v["control_period_s"])
         self._last_out_ns = -1
         self._periods = 0
         self.pub = ViewedPublisher(self, CylinderSetpoint, "/boom/cylinder/setpoint", PUBLISH_QOS,
@@ -156,23 +153,18 @@ class SetpointNode(Node):
             0.5 * min(v["roll_timeout_s"], v["state_timeout_s"]), self._on_timer)
 
     @staticmethod
-    def _make(v: dict[str, Any]) -> SetpointGenerator:
+    def _make(v: dict[str, Any]) -> tuple[SuspensionModel, SetpointConfig, float]:
         model = SuspensionModel(c0=v["model.c0"], c1=v["model.c1"], c2=0.0,
                                 b0=v["model.b0"], b1=v["model.b1"])
         cfg = SetpointConfig(v["filter_time_constant_s"], v["stroke_limit_m"])
-        return SetpointGenerator(v["control_period_s"], SCALAR_OPS, model, cfg)
+        return model, cfg, v["reengage_time_s"]
 
     def _new_pairer(self) -> StampPairer:
         return StampPairer(2, self._on_pair, lambda: self.pub.publish(self._out))
 
     def _apply(self, values: dict[str, Any]) -> None:
-        """Rebuild the generator for new parameters; it inherits the old filter state."""
-        old = self.generator
-        new = self._make(values)
-        new.adopt_state(old)
-        self.generator = new
-        if values["reengage_time_s"] != self.values["reengage_time_s"] and not self.blend.active:
-            self.blend = ReengageBlend(values["reengage_time_s"], values["control_period_s"])
+        """New parameters; the generator inherits the old filter state (no bump)."""
+        self.stage.reconfigure(*self._make(values))
         self.pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
@@ -183,10 +175,7 @@ class SetpointNode(Node):
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1
-        self.generator.reset()
-        self._model_stale = self._filter_stale = True
-        self._last_stroke_m = None
-        self.blend.cancel()
+        self.stage.reset()
         self.pairer = self._new_pairer()
         self._last_out_ns = -1
         self._applied_ns = -1
@@ -228,17 +217,11 @@ class SetpointNode(Node):
         problem = checked.problem
         self.pairer.put(slot, checked)
         if problem is None and slot == STATE:
-            self._last_stroke_m = float(msg.position_m)
+            self.stage.stroke_measured(msg.position_m)
         if key > self._last_out_ns and self._fresh[1 - slot].stale(now):
             ran = False
-            if slot == ROLL and problem is None and self._last_stroke_m is not None \
-                    and not self._filter_stale:
-                # the state is missing and the valve is at null: the cylinder stays at the
-                # last measured stroke, so the filter keeps running with it (no restart later)
-                self.generator.step(msg.roll_rad, self._last_stroke_m)
-                ran = True
-            elif slot == ROLL:
-                self._model_without_state()
+            if slot == ROLL:
+                ran = self.stage.roll_without_state(msg.roll_rad if problem is None else None)
             self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
                                filter_ran=ran)
 
@@ -249,7 +232,7 @@ class SetpointNode(Node):
         for slot, what in ((STATE, "state"), (ROLL, "roll")):  # the root cause first
             if self._fresh[slot].stale(now):
                 if slot == STATE:
-                    self._model_without_state()
+                    self.stage.without_state()
                 stamp = self.get_clock().now().to_msg()
                 self._publish_hold(stamp, now, f"{what} stale")
                 return
@@ -265,43 +248,22 @@ class SetpointNode(Node):
         roll, state = roll_c.msg, state_c.msg
         y = state.position_m
         if state_c.problem is not None:
-            self._model_without_state()
+            self.stage.without_state()
             self._publish_hold(roll.header.stamp, key, str(state_c.problem))
             return
         if roll_c.problem is not None:
-            self.generator.advance_model(y)  # d̂ stays right for the restart
-            self._filter_stale = True
+            self.stage.without_roll(y)  # d̂ stays right for the restart
             self._publish_hold(roll.header.stamp, key, str(roll_c.problem), position_m=y)
             return
-        if self._filter_stale:  # the filter could not run: restart it at rest at the target
-            self.generator.restart(roll.roll_rad, y, model_at_rest=self._model_stale)
-            self._filter_stale = self._model_stale = False
-        traj = self.generator.step(roll.roll_rad, y)
-        if not self._engaged or self.hold.holding:
-            # the valve is not driven: the setpoint is where the cylinder is, at rest, so the
-            # controller can re-engage at any period without a jump
-            self._disengaged = True
-            self.blend.cancel()
-            sp = SetpointSample(y, 0.0, 0.0, 0.0, traj.disturbance_rad)
-        else:
-            if self._disengaged:  # driven again: hand over from the cylinder (C³)
-                self._disengaged = False
-                self.blend.start(y - traj.position_m, -traj.velocity_m_s,
-                                 -traj.acceleration_m_s2, -traj.jerk_m_s3)
-            sp = self.blend.apply(traj)
-        lim = self.values["stroke_limit_m"]
+        sp = self.stage.step(roll.roll_rad, y, self._engaged and not self.hold.holding)
         # a new message each period: one on the in-process bus is shared with its
         # receivers and must not change after it went out (boom_sensors.ros_intra)
         out = self._out = _setpoint_msg()
         out.header.stamp = roll.header.stamp
-        if abs(sp.position_m) <= lim:
-            out.position_m = sp.position_m
-            out.velocity_m_s = sp.velocity_m_s
-            out.acceleration_m_s2 = sp.acceleration_m_s2
-            out.jerk_m_s3 = sp.jerk_m_s3
-        else:
-            out.position_m = max(min(sp.position_m, lim), -lim)
-            out.velocity_m_s = out.acceleration_m_s2 = out.jerk_m_s3 = 0.0
+        out.position_m = sp.position_m
+        out.velocity_m_s = sp.velocity_m_s
+        out.acceleration_m_s2 = sp.acceleration_m_s2
+        out.jerk_m_s3 = sp.jerk_m_s3
         out.valid = True
         self.pub.publish(out)
         self._last_out_ns = key
@@ -311,21 +273,9 @@ class SetpointNode(Node):
             self._diagnostics(out.header.stamp)
         self._count_period(out.header.stamp)
 
-    def _model_without_state(self) -> None:
-        """A period without a good stroke: the model G_m y goes on with the last good one.
-
-        The valve is at null while the node holds, so the cylinder stays where it was last
-        measured (leakage aside); without any good stroke yet the model restarts at rest.
-        """
-        if self._last_stroke_m is None:
-            self._model_stale = True
-        else:
-            self.generator.advance_model(self._last_stroke_m)
-
     def _publish_hold(self, stamp: Any, key: int, reason: str,
                       position_m: float | None = None, filter_ran: bool = False) -> None:
-        if not filter_ran:
-            self._filter_stale = True  # restart the filter at the next good pair
+        self.stage.held(filter_ran)  # restart the filter at the next good pair unless it ran
         held = self._out.position_m
         out = self._out = _setpoint_msg()  # new each time, as in _on_pair
         out.header.stamp = stamp

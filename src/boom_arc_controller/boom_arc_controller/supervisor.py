@@ -176,14 +176,16 @@ class ControllerSupervisor:
         else:
             u = self.controller.step(sp, y_m, v_hat, p_load_pa) + self._offset
         self._offset *= self._decay
-        umax = (
-            self.config.pi.max_voltage_v
-            if self.config.controller == "pi"
-            else self.config.arc.hydraulics.max_voltage_v
-        )
+        umax = self.max_voltage_v
         u = max(min(u, umax), -umax)
         self.last_u = u
         return u
+
+    @property
+    def max_voltage_v(self) -> float:
+        """The command limit of the active configuration (V)."""
+        cfg = self.config
+        return cfg.pi.max_voltage_v if cfg.controller == "pi" else cfg.arc.hydraulics.max_voltage_v
 
     def status(self) -> dict[str, Any]:
         """The active controller's internal signals plus the switching offset."""

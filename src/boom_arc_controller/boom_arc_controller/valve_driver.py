@@ -32,6 +32,7 @@ __all__ = [
     "ValveCounters",
     "ValveLogic",
     "ValveOutput",
+    "diagnostic_status",
     "mode_level",
 ]
 
@@ -157,6 +158,12 @@ class ValveCounters:
     saturated: int = 0
     non_finite: int = 0
     held_closed: int = 0
+
+    def since(self, start: ValveCounters) -> ValveCounters:
+        """The counts between ``start`` (an earlier copy) and now."""
+        return ValveCounters(self.commands - start.commands, self.saturated - start.saturated,
+                             self.non_finite - start.non_finite,
+                             self.held_closed - start.held_closed)
 
 
 class ValveOutput:
@@ -447,3 +454,42 @@ class ValveLogic:
     def _record(self, d: Decision) -> Decision:
         self._last_out = d.voltage_v
         return d
+
+
+def diagnostic_status(
+    logic: ValveLogic, window: ValveCounters, mode: str, state: str
+) -> tuple[int, str, dict[str, object]]:
+    """(level, message, key → value) of a report over `window` (the counts since the last one).
+
+    The level is the mode's (ERROR for a watchdog trip or a non-finite command, WARN when the
+    valve is not driven by the controller: inactive, disabled, override, monitor-only, soft
+    limit), raised to ERROR while the watchdog is tripped (whatever the mode: the controller's
+    commands have stopped) or when every command of the window was non-finite, and to WARN when
+    some were; saturation alone is normal operation.
+    """
+    n, bad = window.commands, window.non_finite
+    level = mode_level(mode)
+    if logic.tripped or (n and bad == n):
+        level = 2
+    elif bad:
+        level = max(level, 1)
+    c = logic.output.counters
+    parts = [f"mode {mode}", f"lifecycle {state}", f"{n} commands",
+             f"{window.saturated} saturated", f"{bad} non-finite"]
+    if logic.tripped:
+        parts.append(f"watchdog: no command for {logic.deadline_ns * 1e-9:g} s, valve at 0 V")
+    values: dict[str, object] = {
+        "mode": mode,
+        "lifecycle_state": state,
+        "enabled": logic.output.enabled,
+        "override": logic.override,
+        "monitor_only": logic.monitor_only,
+        "watchdog_tripped": logic.tripped,
+        "watchdog_trips": logic.stats.trips,
+        "soft_limit_blocks": logic.stats.soft_limit_blocks,
+        "commands": c.commands,
+        "saturated": c.saturated,
+        "non_finite": c.non_finite,
+        "held_closed": c.held_closed,
+    }
+    return level, ", ".join(parts), values

@@ -53,7 +53,7 @@ from boom_sensors.ros_view import ViewedPublisher
 
 from .ros_time import now_ns_of
 from .valve_backends import ValveBackend, open_backend
-from .valve_driver import SCHEMA, Decision, ValveCounters, ValveLogic, mode_level
+from .valve_driver import SCHEMA, Decision, ValveCounters, ValveLogic, diagnostic_status
 
 __all__ = ["QOS", "SCHEMA", "ValveDriverNode", "diagnostic_status", "main"]
 
@@ -74,45 +74,6 @@ def valve_command_msg(enabled: bool = False) -> ValveCommand:
 
 def _ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def diagnostic_status(
-    logic: ValveLogic, window: ValveCounters, mode: str, state: str
-) -> tuple[int, str, dict[str, object]]:
-    """(level, message, key → value) of a report over `window` (the counts since the last one).
-
-    The level is the mode's (ERROR for a watchdog trip or a non-finite command, WARN when the
-    valve is not driven by the controller: inactive, disabled, override, monitor-only, soft
-    limit), raised to ERROR while the watchdog is tripped (whatever the mode: the controller's
-    commands have stopped) or when every command of the window was non-finite, and to WARN when
-    some were; saturation alone is normal operation.
-    """
-    n, bad = window.commands, window.non_finite
-    level = mode_level(mode)
-    if logic.tripped or (n and bad == n):
-        level = 2
-    elif bad:
-        level = max(level, 1)
-    c = logic.output.counters
-    parts = [f"mode {mode}", f"lifecycle {state}", f"{n} commands",
-             f"{window.saturated} saturated", f"{bad} non-finite"]
-    if logic.tripped:
-        parts.append(f"watchdog: no command for {logic.deadline_ns * 1e-9:g} s, valve at 0 V")
-    values: dict[str, object] = {
-        "mode": mode,
-        "lifecycle_state": state,
-        "enabled": logic.output.enabled,
-        "override": logic.override,
-        "monitor_only": logic.monitor_only,
-        "watchdog_tripped": logic.tripped,
-        "watchdog_trips": logic.stats.trips,
-        "soft_limit_blocks": logic.stats.soft_limit_blocks,
-        "commands": c.commands,
-        "saturated": c.saturated,
-        "non_finite": c.non_finite,
-        "held_closed": c.held_closed,
-    }
-    return level, ", ".join(parts), values
 
 
 class ValveDriverNode(LifecycleNode):
@@ -326,9 +287,7 @@ class ValveDriverNode(LifecycleNode):
         if not (force or due or mode != self.mode):
             return
         self.mode = mode
-        s = self._window_start
-        window = ValveCounters(c.commands - s.commands, c.saturated - s.saturated,
-                               c.non_finite - s.non_finite, c.held_closed - s.held_closed)
+        window = c.since(self._window_start)
         level, message, values = diagnostic_status(self.logic, window, mode, self.state)
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: valve output", "boom_roll_valve", level, message,

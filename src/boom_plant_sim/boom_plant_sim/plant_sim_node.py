@@ -47,9 +47,10 @@ from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema, greater_than
 
-from .metrics import indices, window_mask
+from .lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
 from .plant import PlantParams
 from .rig import SimulatedRig
+from .run_stats import RunStats
 from .scenario import load_scenario
 from .sensors import SensorLayout
 from .simulate import input_signals
@@ -174,28 +175,18 @@ class PlantSimNode(Node):
             _state_msg())
         self.u_hold = 0.0
         self.u_latest = 0.0
-        self.lost = 0
         self.received = 0
         self.finished = False
         self.failed = ""
         self.republished = 0
-        self._errs: list[float] = []
-        self.valve_trace: list[float] = []
-        self.tick_lateness_s: list[float] = []
-        """Realtime mode: lateness of each timer tick after its period boundary (s)."""
-        self._tick0: float | None = None
-        self.missed_ticks = 0
-        self.late_commands = 0
-        """Realtime mode: ticks at which no command for the previous sample had come (the
-        plant held an older one for another period)."""
+        self.stats = RunStats(self.dt)
+        """The run's record and timing (run_stats.RunStats)."""
+        self.valve_trace = self.stats.valve_v
+        """Voltage applied in each period so far (the run's valve record, V)."""
         self._applied_ns = -1  # stamp of the latest command received (its sample's)
         self._loop_start: float | None = None
-        """Voltage applied in each period so far (the run's valve record)."""
-        self._stroke_max = 0.0
-        self._u_max = 0.0
-        self._f_max = 0.0
         self._wall_start = time.perf_counter()
-        self._waiting_since = time.perf_counter()
+        self._wait = LockstepWait(self._wall_start)
         self._current: Any = None
         self._stamp = Time()
         """Stamp of the current period's sample (the one whose command is awaited)."""
@@ -253,7 +244,7 @@ class PlantSimNode(Node):
             pm.sway_m = float(plat.sway.sample(tt)[0][0])
             pm.heave_m = float(plat.heave.sample(tt)[0][0])
             self.pub_platform.publish(pm)
-        self._waiting_since = time.perf_counter()
+        self._wait.sent(time.perf_counter())
 
     def _republish(self) -> None:
         """Send period k's sample again, unchanged (start-up handshake)."""
@@ -267,7 +258,7 @@ class PlantSimNode(Node):
         if m is None or m.state_sent:
             self.pub_state.publish(state)
         self.republished += 1
-        self._waiting_since = time.perf_counter()
+        self._wait.sent(time.perf_counter())
 
     def _finish_period(self, u_next: float) -> None:
         """Record period k's truth, integrate [t_k, t_k+1] with the held command, go on."""
@@ -281,18 +272,14 @@ class PlantSimNode(Node):
         if self.rig.done:
             self._end()
             return
-        if len(self._errs) % self.values["diagnostics_every_periods"] == 0:
+        if self.stats.periods % self.values["diagnostics_every_periods"] == 0:
             self._publish_status("running")
         if self.values["mode"] == "lockstep":
             self._publish_sample()
 
     def _record(self, m: Any, u_now: float) -> None:
-        self._errs.append(m.roll_to_target_rad)
-        self.valve_trace.append(u_now)
-        self._stroke_max = max(self._stroke_max, abs(m.stroke_m))
-        self._u_max = max(self._u_max, abs(u_now))
         force = self.rig.params.area_m2 * m.load_pressure_pa
-        self._f_max = max(self._f_max, abs(force))
+        self.stats.record(m.roll_to_target_rad, m.stroke_m, u_now, force)
         # /sim/truth only when someone listens (recorder, tests; the live view reads the
         # decimated /sim/truth/view): unmatched, the message would reach nobody, and building
         # and publishing it costs ~2 % of a period
@@ -319,7 +306,7 @@ class PlantSimNode(Node):
     # --- lockstep
     def _on_applied(self, msg: ValveCommand) -> None:
         self.received += 1
-        u = float(msg.voltage_v) if math.isfinite(msg.voltage_v) else 0.0
+        u = applied_voltage(msg.voltage_v)
         self.u_latest = u
         self._applied_ns = stamp_of(msg.header.stamp)
         if self.values["mode"] != "lockstep" or self.finished or self._current is None:
@@ -331,20 +318,18 @@ class PlantSimNode(Node):
     def _check_timeout(self) -> None:
         if self.finished or self._current is None:
             return
-        now = time.perf_counter()
-        if self.rig.k == 0:
-            # start-up: the chain may not be fully discovered yet; the nodes are idempotent
-            # per period (boom_arc_controller.stamp_pairing), so the same sample is resent
-            if now - self._wall_start > self.values["startup_timeout_s"]:
-                self.failed = (f"no command for the first sample after "
-                               f"{self.values['startup_timeout_s']} s: is the graph running?")
-                self.get_logger().error(self.failed)
-                self.finished = True
-            elif now - self._waiting_since > self.values["startup_retry_s"]:
-                self._republish()
-            return
-        if now - self._waiting_since > self.values["lockstep_timeout_s"]:
-            self.lost += 1
+        v = self.values
+        what = self._wait.check(time.perf_counter(), self.rig.k == 0, v["lockstep_timeout_s"],
+                                v["startup_retry_s"], v["startup_timeout_s"])
+        if what == RESEND:  # start-up: discovery may not be complete (lockstep.LockstepWait)
+            self._republish()
+        elif what == FAIL:
+            self.failed = (f"no command for the first sample after "
+                           f"{v['startup_timeout_s']} s: is the graph running?")
+            self.get_logger().error(self.failed)
+            self.finished = True
+        elif what == LOST:
+            self.stats.lost += 1
             self.get_logger().warning(
                 f"command for t = {self._current.k * self.dt:.4f} s lost after "
                 f"{self.values['lockstep_timeout_s']} s; valve held at 0 V ({self.lost} lost)"
@@ -361,52 +346,38 @@ class PlantSimNode(Node):
         # timer was more than a period late rcl skips the periods it missed (missed deadlines)
         until_next = self._rt_timer.time_until_next_call()
         due = now + (until_next or 0) * 1e-9 - self.dt
-        if self._tick0 is not None:
-            self.tick_lateness_s.append(now - due)
-            self.missed_ticks += max(round((due - self._tick0) / self.dt) - 1, 0)
-        self._tick0 = due
-        if self._stamp_ns >= 0 and self._applied_ns != self._stamp_ns:
-            self.late_commands += 1  # the chain has not answered the last sample yet
+        # answered: the chain's command for the last sample has come (none before the first)
+        self.stats.tick(now, due, self._stamp_ns < 0 or self._applied_ns == self._stamp_ns)
         self._publish_sample()
         self._finish_period(self.u_latest)
 
     # --- end of run
+    @property
+    def lost(self) -> int:
+        """Lockstep periods declared lost so far."""
+        return self.stats.lost
+
+    @property
+    def late_commands(self) -> int:
+        """Realtime mode: ticks at which no command for the previous sample had come.
+
+        The plant held an older one for another period.
+        """
+        return self.stats.late_commands
+
     def metrics(self) -> dict[str, Any]:
-        """Indices over the scenario's window, as boom-sim's metrics.json."""
-        n = len(self._errs)
-        t = np.arange(n) * self.dt
-        t0, t1 = self.scenario.metrics.resolve(n * self.dt)
-        ix = indices(np.asarray(self._errs)[window_mask(t, t0, t1)]).scaled(180.0 / math.pi)
+        """Indices over the scenario's window and the run's timing (RunStats.metrics)."""
         now = time.perf_counter()
-        wall = now - self._wall_start
-        loop = now - (self._loop_start or self._wall_start)
-        late = np.asarray(self.tick_lateness_s)
-        timing = {}
-        if late.size:
-            timing = {
-                "tick_lateness_p50_us": float(np.percentile(late, 50) * 1e6),
-                "tick_lateness_p99_us": float(np.percentile(late, 99) * 1e6),
-                "tick_lateness_max_us": float(late.max() * 1e6),
-                "missed_deadlines": self.missed_ticks,
-                "missed_fraction": self.missed_ticks / (late.size + self.missed_ticks),
-                "late_commands": self.late_commands,
-                "late_command_fraction": self.late_commands / late.size,
-            }
+        window = self.scenario.metrics.resolve(self.stats.periods * self.dt)
         return {
-            **timing,
-            "loop_wall_s": loop,
-            "cycles_per_s": n / loop if loop > 0 else math.inf,
-            "Me_deg": ix.max_abs, "mu_deg": ix.mean_abs, "sigma_deg": ix.std_abs,
-            "window_s": [t0, t1], "max_cylinder_travel_m": self._stroke_max,
-            "max_abs_valve_V": self._u_max, "max_load_N": self._f_max,
-            "lost_commands": self.lost, "periods": n, "simulated_s": n * self.dt,
-            "wall_time_s": wall, "realtime_factor": n * self.dt / wall if wall > 0 else math.inf,
+            **self.stats.metrics(window, now - (self._loop_start or self._wall_start),
+                                 now - self._wall_start),
             "mode": self.values["mode"], "scenario": self.scenario.name, "seed": self.scenario.seed,
         }
 
     def roll_trace(self) -> list[float]:
         """True roll to target of each period so far (rad)."""
-        return list(self._errs)
+        return list(self.stats.roll_to_target_rad)
 
     def _publish_status(self, what: str) -> None:
         """The run's status on /diagnostics: WARN once a lockstep period was lost."""
@@ -415,10 +386,10 @@ class PlantSimNode(Node):
             name=f"plant_sim: {self.values['mode']}", hardware_id="simulated rig",
             message=f"{what}, {self.lost} lost periods",
             values=[KeyValue(key="lost_periods", value=str(self.lost)),
-                    KeyValue(key="periods", value=str(len(self._errs)))],
+                    KeyValue(key="periods", value=str(self.stats.periods))],
         )
         diag = DiagnosticArray(status=[status])
-        diag.header.stamp = time_msg(len(self._errs) * self.dt)
+        diag.header.stamp = time_msg(self.stats.periods * self.dt)
         self.pub_diag.publish(diag)
 
     def _end(self) -> None:

@@ -50,6 +50,7 @@ from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
 from boom_sensors import ros_intra as intra
+from boom_sensors.clock_jump import LeftoverFilter
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_clock import JumpWatchedClock, now_ns_of
 from boom_sensors.ros_params import declare_schema_or_destroy, run_node
@@ -230,9 +231,7 @@ class RollEstimatorNode(Node):
         self._last: RollEstimate | None = None
         self._last_state: tuple[Any, ...] | None = None
         self.time_jumps = 0
-        self.dropped_after_jump = 0
-        self._jumped_from_ns: int | None = None
-        self._leftover_slots: set[int] = set()  # inputs that may still send the old pass
+        self.leftovers = LeftoverFilter(len(self.names))
         self._now_ns = now_ns_of(self.get_clock())
         self._time = JumpWatchedClock(self, self._reset_after_jump,
                                        v["stamp_future_tolerance_s"])
@@ -252,26 +251,15 @@ class RollEstimatorNode(Node):
 
         return receive
 
-    def _watch_clock(self, slot: int, msg: Range) -> bool:
-        """Restarts the node after a backward clock jump; False for a message from before it.
+    @property
+    def dropped_after_jump(self) -> int:
+        """Messages dropped as left over from before a backward clock jump."""
+        return self.leftovers.dropped
 
-        After a jump each input may still deliver messages of the pass before (queued when
-        the clock went back): stamped more than the tolerance ahead of the clock. They are
-        dropped until that input's first message of the new pass (within the tolerance), or
-        until the clock is back where it jumped from; after that every message is judged by
-        the stamp checks as usual (a /clock that lags later in the pass drops nothing).
-        """
+    def _watch_clock(self, slot: int, msg: Range) -> bool:
+        """Restart after a backward clock jump; False for a leftover (clock_jump.LeftoverFilter)."""
         now = self._time.now_ns()  # runs _reset_after_jump first after a jump
-        if slot not in self._leftover_slots:
-            return True
-        if self._jumped_from_ns is not None and now >= self._jumped_from_ns:
-            self._leftover_slots.clear()  # the clock is back where it jumped from
-            return True
-        if stamp_ns(msg) - now > self._time.tolerance_ns:
-            self.dropped_after_jump += 1
-            return False
-        self._leftover_slots.discard(slot)  # this input's new pass has begun
-        return True
+        return self.leftovers.admit(slot, stamp_ns(msg), now, self._time.tolerance_ns)
 
     def _reset_after_jump(self, now_ns: int) -> None:
         from_ns = self._time.jumped_from_ns
@@ -281,8 +269,7 @@ class RollEstimatorNode(Node):
         self.estimator.restart()
         self._last = None
         self._last_state = None  # report at the first period after the jump
-        self._jumped_from_ns = max(from_ns, self._jumped_from_ns or from_ns)
-        self._leftover_slots = set(range(len(self.names)))
+        self.leftovers.jumped(from_ns)
         self.get_logger().warning(
             f"clock jumped back from {from_ns * 1e-9:.6f} s to {now_ns * 1e-9:.6f} s: pairing, "
             f"sensor health and roll estimate restarted (jump {self.time_jumps})")
