@@ -123,9 +123,12 @@ def test_a_command_at_the_limit_is_flagged_saturated(controller: str) -> None:
     stage = _stage(controller)
     c = stage.run(_sp(100), _y(100), P_LOAD_PA)
     assert not c.saturated and 0.0 < abs(c.voltage_v) < 10.0
-    narrow = (PiConfig(max_voltage_v=1e-3) if controller == "pi" else PiConfig(),
-              ArcConfig(hydraulics=HydraulicModel(max_voltage_v=1e-3)))
-    stage.reconfigure(SupervisorConfig(controller=controller, pi=narrow[0], arc=narrow[1]))
+    # only the active law's limit narrowed: the flag must follow that law's own limit
+    if controller == "pi":
+        narrow = SupervisorConfig(controller="pi", pi=PiConfig(max_voltage_v=1e-3))
+    else:
+        narrow = SupervisorConfig(arc=ArcConfig(hydraulics=HydraulicModel(max_voltage_v=1e-3)))
+    stage.reconfigure(narrow)
     c = stage.run(_sp(101), _y(101) - 0.004, P_LOAD_PA)  # 4 mm off: far more than 1 mV
     assert c.saturated and abs(c.voltage_v) == 1e-3
     assert not stage.hold_period("state stale").saturated

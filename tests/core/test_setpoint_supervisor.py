@@ -74,9 +74,11 @@ def test_the_hand_over_is_smooth() -> None:
     out = [sup.step(_roll(k), _stroke(k), driven=k >= 300) for k in range(1000)]
     ref = [twin.step(_roll(k), _stroke(k)) for k in range(1000)]
     assert abs(ref[300].position_m - out[300].position_m) > 0.01  # what a switch would jump
-    for a, b in itertools.pairwise(out[300:]):
+    # from the last period at rest (the cylinder moves 6 µm per period then, published at
+    # rest) through the hand-over
+    for a, b in itertools.pairwise(out[299:]):
         assert abs(b.position_m - a.position_m - DT * (a.velocity_m_s + b.velocity_m_s) / 2) \
-            < 1e-6
+            < 1e-5
         assert abs(b.velocity_m_s - a.velocity_m_s
                    - DT * (a.acceleration_m_s2 + b.acceleration_m_s2) / 2) < 1e-3
 
@@ -111,7 +113,7 @@ def test_a_hold_in_which_the_filter_ran_needs_no_restart() -> None:
 
 @pytest.mark.parametrize("case", ["no stroke yet", "bad roll", "filter stale"])
 def test_roll_without_state_does_not_run_the_filter_when_it_cannot(case: str) -> None:
-    sup = _supervisor()
+    sup, twin = _supervisor(), _twin()
     if case != "no stroke yet":
         sup.stroke_measured(0.004)
     if case == "filter stale":
@@ -119,6 +121,10 @@ def test_roll_without_state_does_not_run_the_filter_when_it_cannot(case: str) ->
     ran = sup.roll_without_state(None if case == "bad roll" else _roll(1))
     assert ran is False
     assert sup.model_stale is (case == "no stroke yet")
+    if case != "no stroke yet":  # the model went on with the last good stroke, the filter not
+        twin.advance_model(0.004)
+    assert sup.generator.model_roll_rad() == twin.model_roll_rad()
+    assert sup.generator._x == twin._x
 
 
 def test_without_state_goes_on_with_the_last_good_stroke() -> None:
@@ -142,11 +148,27 @@ def test_without_roll_advances_the_model_and_marks_the_filter_for_restart() -> N
 
 
 def test_a_setpoint_beyond_the_stroke_limit_is_clipped_at_rest() -> None:
-    sup = _supervisor(config=SetpointConfig(stroke_limit_m=0.02))
+    lim = 0.02
+    sup = _supervisor(config=SetpointConfig(stroke_limit_m=lim))
     sp = sup.step(0.0, 0.03, driven=False)  # not driven: the cylinder at 30 mm, past 20 mm
-    assert _fields(sp)[:4] == (0.02, 0.0, 0.0, 0.0)
-    sp = sup.step(0.0, -0.03, driven=False)
-    assert sp.position_m == -0.02
+    assert _fields(sp)[:4] == (lim, 0.0, 0.0, 0.0)
+    assert sup.step(0.0, -0.03, driven=False).position_m == -lim
+    # a roll the parked cylinder explains: the roll-derived trajectory is at 0
+    model = _twin()
+    for _ in range(20000):
+        model.advance_model(0.03)
+    roll = model.model_roll_rad()
+    for _ in range(2000):
+        sup.step(roll, 0.03, driven=False)
+    # driven again: the hand-over starts at the cylinder, 30 mm, and moves towards the
+    # trajectory; while it is beyond the limit it is published clipped, at rest
+    out = [sup.step(roll, 0.03, driven=True) for _ in range(200)]
+    clipped = [s for s in out if abs(s.position_m) >= lim]
+    assert len(clipped) > 5 and len(clipped) < len(out)
+    for s in clipped:
+        assert _fields(s)[:4] == (lim, 0.0, 0.0, 0.0)
+    inside = [s for s in out if abs(s.position_m) < lim]
+    assert any(s.velocity_m_s != 0.0 for s in inside)  # the blend itself moves
 
 
 def test_reset_after_a_clock_jump_restarts_everything() -> None:
@@ -172,5 +194,11 @@ def test_reconfigure_keeps_the_filter_state_and_an_active_hand_over() -> None:
         assert _fields(sup.step(_roll(k), _stroke(k), driven=True)) == \
             _fields(ref.step(_roll(k), _stroke(k), driven=True))
     assert not sup.blend.active
-    sup.reconfigure(MODEL, CONFIG, 0.2)  # now it applies to the next hand-over
-    assert sup.blend.duration_s == 0.2
+    # the next hand-over has the new length, with no parameter change in between
+    for k in range(200, 210):
+        sup.step(_roll(k), _stroke(k), driven=False)
+    sup.step(_roll(210), _stroke(210), driven=True)
+    assert sup.blend.duration_s == 0.2 and sup.blend.active
+    for k in range(211, 211 + round(0.1 / DT)):  # 0.1 s later: past 0.05 s, within 0.2 s
+        sup.step(_roll(k), _stroke(k), driven=True)
+    assert sup.blend.active

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from boom_arc_controller.valve_driver import MODES, SCHEMA, ValveLogic, mode_level
+from boom_arc_controller.valve_driver import MODES, SCHEMA, ValveCounters, ValveLogic, mode_level
 
 MS = 1_000_000  # ns
 
@@ -208,3 +208,11 @@ def test_output_is_finite_limited_and_applied_only_when_active(
         assert d.voltage_v == 0.0
     if abs(y_m) >= 0.097 and d.voltage_v != 0.0:
         assert (d.voltage_v > 0.0) != (y_m > 0.0)  # never further out in the soft zone
+
+
+def test_counters_since_an_earlier_copy_are_the_window_between() -> None:
+    start = ValveCounters(commands=10, saturated=2, non_finite=1, held_closed=3)
+    now = ValveCounters(commands=25, saturated=7, non_finite=1, held_closed=4)
+    assert now.since(start) == ValveCounters(commands=15, saturated=5, non_finite=0,
+                                             held_closed=1)
+    assert now.since(ValveCounters()) == now

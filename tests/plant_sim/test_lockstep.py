@@ -19,6 +19,8 @@ def test_the_first_sample_is_resent_every_retry_until_the_start_up_timeout() -> 
     # the start-up timeout counts from the node's start, not from the last resend
     w.sent(129.9)
     assert w.check(130.05, True, **TIMEOUTS) == FAIL
+    # past both: the run fails rather than resending once more
+    assert w.check(131.0, True, **TIMEOUTS) == FAIL
 
 
 def test_a_later_period_is_lost_after_the_lockstep_timeout() -> None:

@@ -348,3 +348,56 @@ def test_disk_full_during_the_run_stops_recording_keeps_what_was_written(
         assert sum(c.msgcount for c in reader.connections) == 5
     finally:
         reader.close()
+
+
+class _LostEvent:
+    """Stands in for a subscription's message_lost event handle (rclpy EventHandle)."""
+
+    def __init__(self, changes: list[int]) -> None:
+        self.changes = changes
+
+    def __enter__(self) -> _LostEvent:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        return None
+
+    def take_event(self) -> Any:
+        from types import SimpleNamespace
+
+        change = self.changes.pop(0) if self.changes else 0
+        return SimpleNamespace(total_count=0, total_count_change=change)
+
+
+def test_losses_that_dds_reports_are_counted_logged_and_kept_in_the_bag(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fast DDS raises message_lost rarely and not on demand, so the event handle is replaced
+    by one that reports 3 and then 2 lost messages: the recorder adds them up per topic, its
+    summary (its log line and ~/status) names them, and the bag's metadata carries them
+    (boom_tools.lost*)."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    bag = tmp_path / "dds_lost"
+    topic = "/boom/valve/command"
+    try:
+        rec = RecorderNode(context=ctx, parameter_overrides=[
+            rclpy.parameter.Parameter("bag", value=str(bag)),
+            rclpy.parameter.Parameter("topics", value=topic),
+            rclpy.parameter.Parameter("parameters_from", value="")])
+        name, sub, real = rec._subs[0]
+        assert name == topic and real is not None  # the real handle exists and is polled
+        rec._poll_lost()  # the real one: nothing lost
+        assert rec.counters.dds_lost[topic] == 0
+        rec._subs[0] = (name, sub, _LostEvent([3, 0, 2]))
+        for _ in range(4):
+            rec._poll_lost()
+        assert rec.counters.dds_lost[topic] == 5
+        assert rec.counters.lost[topic] == 5  # no sequence gap: the larger of the two views
+        assert rec.counters.summary().endswith(f"; lost: {topic} 5")  # the log and ~/status
+        rec.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    meta = (bag / "metadata.yaml").read_text()
+    assert f"{topic}=5" in meta
+    assert "boom_tools.lost_reported_by_dds" in meta

@@ -252,7 +252,7 @@ def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
     """Real time: /sim/truth/view goes out in the plant's tick, the chain's copies of the same
     period later. A poll in between holds the sample back (at most COHERENCE_POLLS polls)
     instead of logging truth of one interval with the setpoint of the one before."""
-    from boom_tools.rerun_view_node import COHERENCE_POLLS
+    from boom_tools.live_view import COHERENCE_POLLS
 
     view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
         "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],

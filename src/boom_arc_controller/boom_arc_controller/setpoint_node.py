@@ -122,7 +122,7 @@ class SetpointNode(Node):
         super().__init__("setpoint", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self.stage = SetpointSupervisor(v["control_period_s"], *self._make(v))
+        self.supervisor = SetpointSupervisor(v["control_period_s"], *self._make(v))
         self.bounds = InputBounds()
         self.counters = RejectionCounters()
         self.hold = HoldState()
@@ -164,7 +164,7 @@ class SetpointNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         """New parameters; the generator inherits the old filter state (no bump)."""
-        self.stage.reconfigure(*self._make(values))
+        self.supervisor.reconfigure(*self._make(values))
         self.pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
@@ -175,7 +175,7 @@ class SetpointNode(Node):
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1
-        self.stage.reset()
+        self.supervisor.reset()
         self.pairer = self._new_pairer()
         self._last_out_ns = -1
         self._applied_ns = -1
@@ -217,11 +217,11 @@ class SetpointNode(Node):
         problem = checked.problem
         self.pairer.put(slot, checked)
         if problem is None and slot == STATE:
-            self.stage.stroke_measured(msg.position_m)
+            self.supervisor.stroke_measured(msg.position_m)
         if key > self._last_out_ns and self._fresh[1 - slot].stale(now):
             ran = False
             if slot == ROLL:
-                ran = self.stage.roll_without_state(msg.roll_rad if problem is None else None)
+                ran = self.supervisor.roll_without_state(msg.roll_rad if problem is None else None)
             self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
                                filter_ran=ran)
 
@@ -232,7 +232,7 @@ class SetpointNode(Node):
         for slot, what in ((STATE, "state"), (ROLL, "roll")):  # the root cause first
             if self._fresh[slot].stale(now):
                 if slot == STATE:
-                    self.stage.without_state()
+                    self.supervisor.without_state()
                 stamp = self.get_clock().now().to_msg()
                 self._publish_hold(stamp, now, f"{what} stale")
                 return
@@ -248,14 +248,14 @@ class SetpointNode(Node):
         roll, state = roll_c.msg, state_c.msg
         y = state.position_m
         if state_c.problem is not None:
-            self.stage.without_state()
+            self.supervisor.without_state()
             self._publish_hold(roll.header.stamp, key, str(state_c.problem))
             return
         if roll_c.problem is not None:
-            self.stage.without_roll(y)  # d̂ stays right for the restart
+            self.supervisor.without_roll(y)  # d̂ stays right for the restart
             self._publish_hold(roll.header.stamp, key, str(roll_c.problem), position_m=y)
             return
-        sp = self.stage.step(roll.roll_rad, y, self._engaged and not self.hold.holding)
+        sp = self.supervisor.step(roll.roll_rad, y, self._engaged and not self.hold.holding)
         # a new message each period: one on the in-process bus is shared with its
         # receivers and must not change after it went out (boom_sensors.ros_intra)
         out = self._out = _setpoint_msg()
@@ -275,7 +275,7 @@ class SetpointNode(Node):
 
     def _publish_hold(self, stamp: Any, key: int, reason: str,
                       position_m: float | None = None, filter_ran: bool = False) -> None:
-        self.stage.held(filter_ran)  # restart the filter at the next good pair unless it ran
+        self.supervisor.held(filter_ran)  # restart the filter at the next good pair unless it ran
         held = self._out.position_m
         out = self._out = _setpoint_msg()  # new each time, as in _on_pair
         out.header.stamp = stamp

@@ -45,6 +45,8 @@ class SetpointSupervisor:
         self.config = config
         self.generator = SetpointGenerator(dt_s, SCALAR_OPS, model, config)
         self.blend = ReengageBlend(reengage_time_s, dt_s)
+        self.reengage_time_s = reengage_time_s
+        """Length of the next hand-over (s); one under way finishes with its own."""
         self.model_stale = False
         """The model part has no good stroke to go on with: restart it at rest too."""
         self.filter_stale = False
@@ -64,8 +66,7 @@ class SetpointSupervisor:
         new.adopt_state(self.generator)
         self.generator = new
         self.config = config
-        if reengage_time_s != self.blend.duration_s and not self.blend.active:
-            self.blend = ReengageBlend(reengage_time_s, self.dt_s)
+        self.reengage_time_s = reengage_time_s
 
     def reset(self) -> None:
         """The clock jumped back: filter, model, stroke and blend start again."""
@@ -93,8 +94,9 @@ class SetpointSupervisor:
     def roll_without_state(self, roll_rad: float | None) -> bool:
         """A roll sample (None: a bad one) while the state is stale; True if the filter ran.
 
-        With a good roll and a good stroke seen since the filter last ran, the filter keeps
-        running on the last stroke (the valve is at null, the cylinder stays there).
+        With a good roll, a good stroke measured since the start (or the last `reset`) and a
+        filter that has not missed a period, the filter keeps running on the last stroke (the
+        valve is at null, the cylinder stays there).
         """
         if roll_rad is not None and self.last_stroke_m is not None and not self.filter_stale:
             self.generator.step(roll_rad, self.last_stroke_m)
@@ -124,6 +126,8 @@ class SetpointSupervisor:
         else:
             if self.disengaged:  # driven again: hand over from the cylinder (C³)
                 self.disengaged = False
+                if self.blend.duration_s != self.reengage_time_s:
+                    self.blend = ReengageBlend(self.reengage_time_s, self.dt_s)
                 self.blend.start(stroke_m - traj.position_m, -traj.velocity_m_s,
                                  -traj.acceleration_m_s2, -traj.jerk_m_s3)
             sp = self.blend.apply(traj)

@@ -8,8 +8,8 @@ to do when it has not:
   the same sample is sent again every ``startup_retry_s``; after ``startup_timeout_s`` since
   the node started the run fails ("is the graph running?"). The nodes answer a repeated
   period with their cached output (stamp_pairing.StampPairer), so a resend changes nothing.
-- **later periods**: after ``lockstep_timeout_s`` the period is lost: counted, reported, and
-  the valve held at 0 V for it (`applied_voltage` of no command).
+- **later periods**: after ``lockstep_timeout_s`` the period is lost: the node counts and
+  reports it and applies 0 V for it. A command that comes later is ignored.
 
 All times are one wall clock in seconds (``time.perf_counter`` in the node); the timeouts are
 passed at each check, so a parameter set applies at once.

@@ -24,12 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from boom_sensors.decimation import VIEW_SUFFIX
+from boom_sensors.decimation import VIEW_SUFFIX, GridDecimator
 from boom_sensors.schema import Param, Schema
 
 from .traces import PLATFORM_DOFS, Channel
 
 __all__ = [
+    "COHERENCE_POLLS",
     "SCENE_PATHS",
     "SCHEMA",
     "SERIES_PATHS",
@@ -37,6 +38,7 @@ __all__ = [
     "VIEWED",
     "BackgroundLogger",
     "LiveSample",
+    "SampleGate",
     "samples_to_channels",
     "view_topics",
 ]
@@ -130,6 +132,64 @@ SCHEMA = Schema(
         f"rrd_path = {v['rrd_path']!r}: the recording file must end in .rrd",
     ),
 )
+
+
+COHERENCE_POLLS = 3
+"""Polls a due sample waits while another control-rate topic's newest message is older than
+the trigger's (in real time /sim/truth goes out in the plant's tick, the chain's messages of
+the same period 0.3-1 ms later): at most 3 x 10 ms at 50 Hz, so a topic that stopped slows the
+view (to one sample per four polls) but does not stop it."""
+
+
+class SampleGate:
+    """Which poll of the live view offers a sample (the rerun_view node's rule, no ROS).
+
+    A sample is offered when the trigger topic's newest stamp is new, falls due on the view's
+    grid (at most one per ``period_ns`` of stamp time, boom_sensors.decimation.GridDecimator)
+    and no other control-rate topic lags it: with ``coherent`` (the /view copies), a topic
+    whose newest message lies in an earlier grid interval than the trigger's holds the sample
+    back for up to COHERENCE_POLLS polls (its message of this period is on its way).
+    Intervals, not exact stamps: a copy stamped by another clock a little before the trigger
+    is not late. Without ``coherent`` (the 2 kHz topics themselves, always a period or so
+    apart in real time) nothing waits.
+
+    Args:
+        period_ns: The view's grid period (1/rate_hz), 0 = offer nothing.
+        coherent: Wait for lagging topics (parameter ``decimated``).
+    """
+
+    def __init__(self, period_ns: int, coherent: bool) -> None:
+        self.decimator = GridDecimator(period_ns)
+        self.coherent = coherent
+        self.waits = 0
+        """Polls that held a due sample back for a lagging topic."""
+        self._waited = 0
+        self.last_ns = -1
+        """Stamp of the last sample offered (ns), -1 before the first."""
+
+    def offer(self, trigger_ns: int, others_ns: Sequence[int]) -> bool:
+        """Whether this poll offers the sample stamped ``trigger_ns``.
+
+        ``others_ns``: the newest stamp of each other control-rate topic that has one.
+        """
+        if trigger_ns == self.last_ns:
+            return False
+        if self._lagging(trigger_ns, others_ns) and self._waited < COHERENCE_POLLS:
+            self._waited += 1  # another topic's message of this stamp is still on its way
+            self.waits += 1
+            return False
+        if not self.decimator.due(trigger_ns):
+            return False
+        self._waited = 0
+        self.last_ns = trigger_ns
+        return True
+
+    def _lagging(self, trigger_ns: int, others_ns: Sequence[int]) -> bool:
+        period = self.decimator.period_ns
+        if not self.coherent or period == 0:
+            return False
+        now = trigger_ns // period
+        return any(t // period < now for t in others_ns)
 
 
 @dataclass

@@ -10,7 +10,8 @@ thread takes those newest samples ``rate_hz`` times per second (wall time), read
 the trigger topic (/sim/truth, or /boom/roll without it) from its CDR bytes and, when the
 stamp is new and due (at most ``rate_hz`` per second of stamp time as well,
 boom_sensors.decimation.GridDecimator) and no other control-rate topic is still behind it
-(for at most COHERENCE_POLLS polls), offers the set to the logging thread through a bounded queue
+(for at most COHERENCE_POLLS polls; the rule is boom_tools.live_view.SampleGate), offers the
+set to the logging thread through a bounded queue
 (a full queue drops and counts, never blocks). The logging thread deserializes, batches and
 logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
@@ -46,10 +47,17 @@ from boom_msgs.msg import (
     RollEstimate,
     ValveCommand,
 )
-from boom_sensors.decimation import GridDecimator, period_ns_of
+from boom_sensors.decimation import period_ns_of
 from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
 
-from .live_view import SCHEMA, VIEWED, BackgroundLogger, LiveSample, view_topics
+from .live_view import (
+    SCHEMA,
+    VIEWED,
+    BackgroundLogger,
+    LiveSample,
+    SampleGate,
+    view_topics,
+)
 from .traces import PLATFORM_DOFS
 
 __all__ = ["SCHEMA", "RerunViewNode", "main", "sample_from_messages", "stamp_ns"]
@@ -61,11 +69,6 @@ LATEST = QoSProfile(
 """Best effort, keep only the newest sample: the poll takes it. Best effort matches the
 best-effort /view copies and the graph's reliable publishers alike, and it asks the graph for
 no acknowledgements and no resends: the view is not worth one resend on the graph's side."""
-COHERENCE_POLLS = 3
-"""Polls a due sample waits while another control-rate topic's newest message is older than
-the trigger's (in real time /sim/truth goes out in the plant's tick, the chain's messages of
-the same period 0.3-1 ms later): at most 3 x 10 ms at 50 Hz, so a topic that stopped slows the
-view (to one sample per four polls) but does not stop it."""
 SILENT_WARNING_S = 5.0
 """Wall time after which a view that has received nothing on its trigger topic warns once."""
 TYPES: dict[str, Any] = {
@@ -155,7 +158,8 @@ class RerunViewNode(Node):
         self.logger = BackgroundLogger(
             self._convert, self.adapter.log_samples, v["queue_size"], v["batch_size"],
             v["flush_after_s"])
-        self._decimator = GridDecimator(period_ns_of(v["rate_hz"]))
+        self.gate = SampleGate(period_ns_of(v["rate_hz"]), v["decimated"])
+        """Which poll offers a sample (live_view.SampleGate)."""
         self._latest: dict[str, bytes] = {}
         self.topics = view_topics(v["sources"], v["decimated"])
         """Subscribed topic -> the graph topic it stands for."""
@@ -169,10 +173,6 @@ class RerunViewNode(Node):
         wire = {t: name for name, t in self.topics.items()}
         self._subs = [(t, self._sampler.create_subscription(TYPES[t], wire[t], _unused, LATEST,
                                                             raw=True)) for t in order]
-        self._last_offered_ns = -1
-        self._waited = 0
-        self.waits = 0
-        """Polls that held a due sample back for a lagging topic (COHERENCE_POLLS)."""
         self._warned_silent = False
         self.polls = 0
         self.poll_cpu_s = 0.0
@@ -186,7 +186,7 @@ class RerunViewNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.values = values
-        self._decimator.period_ns = period_ns_of(values["rate_hz"])
+        self.gate.decimator.period_ns = period_ns_of(values["rate_hz"])
 
     def poll_once(self) -> bool:
         """Take the newest sample of every topic; offer a sample when the trigger is new and due.
@@ -206,33 +206,16 @@ class RerunViewNode(Node):
         if trig is None:
             return False
         stamp = stamp_ns(trig)
-        if stamp == self._last_offered_ns:
+        others = [stamp_ns(raw) for t, raw in self._latest.items()
+                  if t in VIEWED and t != self.trigger] if self.gate.coherent else []
+        if not self.gate.offer(stamp, others):
             return False
-        if self._lagging(stamp) and self._waited < COHERENCE_POLLS:
-            self._waited += 1  # another topic's message of this stamp is still on its way
-            self.waits += 1
-            return False
-        if not self._decimator.due(stamp):
-            return False
-        self._waited = 0
-        self._last_offered_ns = stamp
         return self.logger.offer((stamp, dict(self._latest)))
 
-    def _lagging(self, stamp: int) -> bool:
-        """Whether a /view copy's newest message lies in an earlier interval than the trigger's.
-
-        Intervals of the view's own grid (1/rate_hz), not exact stamps: a copy stamped by
-        another clock (a sensor driver on a sprayer, the valve driver's deadline tick) a little
-        before the trigger is not late. Only with ``decimated``: the 2 kHz topics
-        (``decimated: false``) are always a period or so apart in real time; there the mix is
-        that period, as it always was.
-        """
-        period = self._decimator.period_ns
-        if not self.values["decimated"] or period == 0:
-            return False
-        now = stamp // period
-        return any(stamp_ns(raw) // period < now for t, raw in self._latest.items()
-                   if t in VIEWED and t != self.trigger)
+    @property
+    def waits(self) -> int:
+        """Polls that held a due sample back for a lagging topic (COHERENCE_POLLS)."""
+        return self.gate.waits
 
     def _poll_loop(self) -> None:
         try:
@@ -281,7 +264,7 @@ class RerunViewNode(Node):
             counters = dict(self.logger.counters())
             problem = ""
             try:
-                self.adapter.log_counters(self._last_offered_ns * 1e-9, counters)
+                self.adapter.log_counters(self.gate.last_ns * 1e-9, counters)
             finally:
                 problem = self.adapter.close() or ""
             msg = ", ".join(f"{k} {n}" for k, n in counters.items())
