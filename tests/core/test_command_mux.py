@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from boom_arc_controller.command_mux import PRIMARY, STANDBY, CommandMux
+from boom_arc_controller.command_mux import PRIMARY, STANDBY, CommandMux, too_far_ahead
 
 P = 500_000  # one 0.5 ms control period in ns
 
@@ -95,3 +95,11 @@ def test_older_commands_never_reach_the_valve() -> None:
 def test_failover_must_be_positive(bad: float) -> None:
     with pytest.raises(ValueError, match="failover_s"):
         CommandMux(bad)
+
+
+def test_a_command_too_far_ahead_of_the_clock_is_refused_once_the_clock_runs() -> None:
+    ms = 1_000_000
+    assert not too_far_ahead(105 * ms, 100 * ms, 0.005)  # 5 ms ahead: allowed
+    assert too_far_ahead(105 * ms + 1, 100 * ms, 0.005)
+    assert not too_far_ahead(10_000 * ms, 0, 0.005)  # the clock has not started
+    assert not too_far_ahead(50 * ms, 100 * ms, 0.0)  # the past is the mux's to judge

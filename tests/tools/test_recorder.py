@@ -401,3 +401,15 @@ def test_losses_that_dds_reports_are_counted_logged_and_kept_in_the_bag(
     meta = (bag / "metadata.yaml").read_text()
     assert f"{topic}=5" in meta
     assert "boom_tools.lost_reported_by_dds" in meta
+
+
+def test_skipped_publication_sequence_numbers_count_as_lost_with_one_publisher() -> None:
+    from boom_tools.recorder import RecorderCounters
+
+    c = RecorderCounters(received={"/a": 0}, dds_lost={"/a": 0}, gaps={"/a": 0})
+    c.sequence("/a", None, 7, single=True)  # the first message: nothing to compare with
+    c.sequence("/a", 7, 8, single=True)
+    c.sequence("/a", 8, 12, single=True)  # 9, 10, 11 missing
+    c.sequence("/a", 12, 20, single=False)  # two publishers: their numbers interleave
+    c.sequence("/a", 20, None, single=True)  # no number in the message info
+    assert c.gaps["/a"] == 3 and c.lost["/a"] == 3

@@ -17,7 +17,9 @@ control period's t_k), so it is the same in lockstep and in real time and needs 
   nominal θ̂ and no history) is not taken back until `prefer_primary` is called (the node's
   ``~/prefer_primary`` service), and only while it is fresh;
 - a command older than the newest forwarded one is dropped (no reordering reaches the valve);
-  `restart` forgets the stamps (a backward clock jump: a looping replay), keeping the source.
+  `restart` forgets the stamps (a backward clock jump: a looping replay), keeping the source;
+- a command stamped too far ahead of the node clock is dropped before it reaches the mux
+  (`too_far_ahead`): one bad stamp would otherwise make every later command look old.
 
 The standby's commands are bumpless by construction while it is a shadow: it sees the same
 setpoint, state and applied messages as the primary, and the driver's ``/boom/valve/applied``
@@ -29,9 +31,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["PRIMARY", "STANDBY", "CommandMux", "MuxCounters"]
+__all__ = ["PRIMARY", "STANDBY", "CommandMux", "MuxCounters", "too_far_ahead"]
 
 PRIMARY, STANDBY = "primary", "standby"
+
+
+def too_far_ahead(stamp_ns: int, now_ns: int, max_future_s: float) -> bool:
+    """Whether a command stamped ``stamp_ns`` is further ahead of the clock than allowed.
+
+    A clock at 0 has not started (simulated time before the first /clock): nothing is judged.
+    """
+    return now_ns > 0 and stamp_ns - now_ns > round(max_future_s * 1e9)
 
 
 @dataclass

@@ -38,7 +38,7 @@ from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, valid_topic_names
 from boom_sensors.stamp_pairing import stamp_ns
 
-from .command_mux import PRIMARY, CommandMux
+from .command_mux import PRIMARY, CommandMux, too_far_ahead
 from .ros_time import JumpWatchedClock
 
 __all__ = ["QOS", "SCHEMA", "CommandMuxNode", "main"]
@@ -104,9 +104,8 @@ class CommandMuxNode(Node):
 
     def _admit(self, msg: ValveCommand) -> int | None:
         """The command's stamp (ns), or None when it is too far in the future (dropped)."""
-        now = self._time.now_ns()
         key = stamp_ns(msg)
-        if now > 0 and key - now > round(self.values["max_future_s"] * 1e9):
+        if too_far_ahead(key, self._time.now_ns(), self.values["max_future_s"]):
             self.dropped_future += 1
             return None
         return key

@@ -146,6 +146,15 @@ class RecorderCounters:
         """Topic → messages lost (see the class docstring)."""
         return {k: max(self.dds_lost.get(k, 0), self.gaps.get(k, 0)) for k in self.received}
 
+    def sequence(self, topic: str, last: int | None, seq: int | None, single: bool) -> None:
+        """A message of ``topic`` with publication sequence number ``seq`` after ``last``.
+
+        Numbers skipped count as lost (``gaps``), but only with one publisher on the topic
+        (with several, the numbers of each writer interleave) and when both are known.
+        """
+        if single and seq is not None and last is not None and seq > last + 1:
+            self.gaps[topic] += seq - last - 1
+
     def summary(self) -> str:
         """One line: totals and the topics that lost messages."""
         n = sum(self.received.values())

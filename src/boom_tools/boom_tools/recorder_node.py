@@ -179,7 +179,7 @@ class RecorderNode(Node):
             return 0
         batch: list[tuple[int, str, bytes]] = []
         sim_now = self.get_clock().now().nanoseconds if self._sim else 0
-        gaps = self.counters.gaps
+        counters = self.counters
         try:
             for topic, sub, _ in self._subs:
                 h = sub.handle
@@ -192,8 +192,7 @@ class RecorderNode(Node):
                             break
                         info = taken[1]
                         seq = info.get("publication_sequence_number")
-                        if single and seq is not None and last is not None and seq > last + 1:
-                            gaps[topic] += seq - last - 1
+                        counters.sequence(topic, last, seq, single)
                         last = seq
                         t = sim_now if self._sim else int(info["received_timestamp"])
                         batch.append((t, topic, taken[0]))
