@@ -21,7 +21,7 @@ help:
 	@echo "make bootstrap  create/update .venv: ROS 2 Jazzy wheels, boom_msgs, editable packages"
 	@echo "make test       bootstrap, then run the test suite (pytest -q tests)"
 	@echo "make demo       bootstrap, then the paper's test 1 through the node graph (boom_graph compare)"
-	@echo "make lint       ruff on src/, tests/ and tools/, mypy on the three packages and tests/"
+	@echo "make lint       ruff on src/, tests/ and tools/, mypy on the four packages and tests/"
 	@echo "make bench      tools/bench.py"
 	@echo "make results    boom-sim results --out out/results"
 	@echo "make clean      remove .venv and all build and output folders"
