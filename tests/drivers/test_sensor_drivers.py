@@ -300,3 +300,18 @@ def test_cylinder_node_sim_backend(ctx: Context) -> None:
         assert h.got[-1].position_m == 0.012 and h.got[-1].load_pressure_pa == 0.0
     finally:
         h.close()
+
+
+def test_poll_counts_report_each_window_and_warn_when_it_had_no_reading() -> None:
+    from boom_sensors.sensor_backends import PollCounts
+
+    c = PollCounts()
+    for got in (True, False, True):
+        c.poll(got)
+    assert not c.window_due(4) and c.window_due(3)
+    assert c.close_window() == (0, "2 readings in 3 polls")
+    for _ in range(3):
+        c.poll(False)
+    assert c.window_due(3)
+    assert c.close_window() == (1, "0 readings in 3 polls, no reading")
+    assert (c.polls, c.readings) == (6, 2) and not c.window_due(1)

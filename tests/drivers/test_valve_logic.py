@@ -216,3 +216,15 @@ def test_counters_since_an_earlier_copy_are_the_window_between() -> None:
     assert now.since(start) == ValveCounters(commands=15, saturated=5, non_finite=0,
                                              held_closed=1)
     assert now.since(ValveCounters()) == now
+
+
+def test_enable_off_nulls_at_once_and_on_again_waits_for_a_command() -> None:
+    lg = logic()
+    assert lg.command(4.0, True, 0, 0).voltage_v == 4.0
+    assert lg.enable(True) is None  # already on: nothing to do
+    off = lg.enable(False)
+    assert off is not None and (off.voltage_v, off.applied, off.mode) == (0.0, False, "disabled")
+    assert lg.enable(False) is None  # already off
+    assert lg.command(4.0, True, MS, MS).mode == "disabled"
+    assert lg.enable(True) is None
+    assert lg.command(4.0, True, 2 * MS, 2 * MS).voltage_v == 4.0

@@ -312,6 +312,18 @@ class ValveLogic:
         """The operator's command (V), as received at `now_ns`."""
         self._manual = (float(voltage_v), bool(enabled), now_ns)
 
+    def enable(self, on: bool) -> Decision | None:
+        """The operator's ~/enable: the output may drive the valve or not.
+
+        Returns the 0 V decision to apply and publish at once when this switched the output
+        off (the valve must not wait for the next command to be nulled), else None.
+        """
+        was = self.output.enabled
+        self.output.enabled = bool(on)
+        if was and not self.output.enabled:
+            return Decision(0.0, False, False, "disabled")
+        return None
+
     def reset_watchdog(self) -> None:
         """Forget the last command (activation): the watchdog arms on the next command."""
         self.last_command_ns = None

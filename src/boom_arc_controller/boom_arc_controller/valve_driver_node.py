@@ -298,14 +298,11 @@ class ValveDriverNode(LifecycleNode):
     # --- services -----------------------------------------------------------------------------
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> Any:
-        was = self.output.enabled
-        self.output.enabled = bool(request.data)
-        if was and not self.output.enabled:
+        off = self.logic.enable(bool(request.data))
+        if off is not None:
             self._null_backend()
             if self._last_stamp is not None:
-                self._publish_applied(self._last_stamp,
-                                      Decision(0.0, False, False, "disabled"),
-                                      state_change=True)
+                self._publish_applied(self._last_stamp, off, state_change=True)
         response.success = True
         response.message = (
             "valve output enabled" if self.output.enabled else "valve output disabled (0 V)"

@@ -36,7 +36,7 @@ from boom_sensors.ros_params import (
 )
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
-from boom_sensors.sensor_backends import DISTANCE_BACKENDS, open_distance_backend
+from boom_sensors.sensor_backends import DISTANCE_BACKENDS, PollCounts, open_distance_backend
 
 __all__ = [
     "QOS", "SCHEMA", "HeightSensorNode", "PolledSensorNode", "guard_change_state", "main",
@@ -140,8 +140,7 @@ class PolledSensorNode(LifecycleNode):
         self.backend: Any = None
         self.active = False
         self.state = "unconfigured"
-        self.polls = self.readings = 0
-        self._window = (0, 0)
+        self.counts = PollCounts()
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._timer = self.create_timer(self.values["poll_period_s"], self._on_poll)
         guard_change_state(self)
@@ -213,21 +212,17 @@ class PolledSensorNode(LifecycleNode):
     def _on_poll(self) -> None:
         if not self.active or self.backend is None:
             return
-        self.polls += 1
-        if self._publish_reading():
-            self.readings += 1
-        if self.polls - self._window[0] >= self.values["diagnostics_every_polls"]:
-            n, got = self.polls - self._window[0], self.readings - self._window[1]
+        c = self.counts
+        c.poll(self._publish_reading())
+        if c.window_due(self.values["diagnostics_every_polls"]):
             bad = int(getattr(self.backend, "bad_frames", 0) or
                       getattr(getattr(self.backend, "parser", None), "bad_frames", 0))
-            level = 1 if got == 0 else 0
-            msg = f"{got} readings in {n} polls" + (", no reading" if got == 0 else "")
+            level, msg = c.close_window()
             self._pub_diag.publish(diagnostics_message(
                 self.get_clock().now().to_msg(), f"{self.get_name()}: sensor",
                 str(self.values["frame_id"]), level, msg,
-                {"readings": self.readings, "polls": self.polls, "bad_frames": bad,
+                {"readings": c.readings, "polls": c.polls, "bad_frames": bad,
                  "backend": self.values["backend"]}))
-            self._window = (self.polls, self.readings)
 
 
 class HeightSensorNode(PolledSensorNode):

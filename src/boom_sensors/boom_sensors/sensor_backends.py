@@ -38,6 +38,7 @@ __all__ = [
     "CylinderReading",
     "DistanceBackend",
     "FrameError",
+    "PollCounts",
     "SerialDistanceSensor",
     "SimulatedCylinder",
     "SimulatedDistance",
@@ -51,6 +52,36 @@ __all__ = [
 
 DISTANCE_BACKENDS = ("sim", "serial")
 CYLINDER_BACKENDS = ("sim", "can")
+
+
+class PollCounts:
+    """Polls and readings of a polled sensor node, and its report over each window (no ROS).
+
+    The node counts every poll and whether it gave a reading; every ``every`` polls it
+    reports the window: OK with the count, or WARN when the window had no reading at all.
+    """
+
+    def __init__(self) -> None:
+        self.polls = 0
+        self.readings = 0
+        self._start = (0, 0)
+
+    def poll(self, got_reading: bool) -> None:
+        """One poll of the device."""
+        self.polls += 1
+        if got_reading:
+            self.readings += 1
+
+    def window_due(self, every: int) -> bool:
+        """Whether the window has ``every`` polls."""
+        return self.polls - self._start[0] >= every
+
+    def close_window(self) -> tuple[int, str]:
+        """(level 0 OK or 1 WARN, message) of the window; the next window starts."""
+        n, got = self.polls - self._start[0], self.readings - self._start[1]
+        self._start = (self.polls, self.readings)
+        return (1 if got == 0 else 0,
+                f"{got} readings in {n} polls" + (", no reading" if got == 0 else ""))
 
 
 class FrameError(ValueError):
