@@ -9,7 +9,7 @@ VENV   := .venv
 PYTHON := $(VENV)/bin/python
 PKG_DIRS := src/boom_sensors/boom_sensors src/boom_arc_controller/boom_arc_controller \
             src/boom_plant_sim/boom_plant_sim src/boom_tools/boom_tools
-# Pure-Python algorithm modules: every module of the three packages but the *_node.py wrappers
+# Pure-Python algorithm modules: every module of the four packages but the *_node.py wrappers
 # and the ros_*.py glue, the only modules that import rclpy (ruff's banned-api rule enforces it).
 ALGO_PY = $(shell find $(PKG_DIRS) -name '*.py' ! -name '*_node.py' ! -name 'ros_*.py' | LC_ALL=C sort)
 # The ROS 2 modules: mypy checks them too (pyproject.toml ignores the untyped ROS 2 imports).

@@ -7,7 +7,7 @@
 #   3. fix the build machine's paths in the wheels' exported CMake files (trap 1 of
 #      docs/BUILD.md);
 #   4. build src/boom_msgs with CMake and install it into the venv prefix;
-#   5. pip install -e the three ament_python packages, so their console scripts are in
+#   5. pip install -e the four ament_python packages, so their console scripts are in
 #      .venv/bin;
 #   6. check that boom_msgs imports and serializes from .venv/bin/python.
 # A stamp keyed on a hash of everything above makes a second run a no-op.
@@ -35,7 +35,7 @@ cd "$ROOT"
 start_s=$SECONDS
 
 # --- the stamp: one hash of every input of this script ----------------------------------
-# Inputs: this script, requirements/*.txt, every file of src/boom_msgs, the three packages'
+# Inputs: this script, requirements/*.txt, every file of src/boom_msgs, the four packages'
 # setup.py / setup.cfg / package.xml, and the interpreter's version.
 inputs_hash() {
     {

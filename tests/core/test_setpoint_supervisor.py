@@ -74,11 +74,12 @@ def test_the_hand_over_is_smooth() -> None:
     out = [sup.step(_roll(k), _stroke(k), driven=k >= 300) for k in range(1000)]
     ref = [twin.step(_roll(k), _stroke(k)) for k in range(1000)]
     assert abs(ref[300].position_m - out[300].position_m) > 0.01  # what a switch would jump
-    # from the last period at rest (the cylinder moves 6 µm per period then, published at
-    # rest) through the hand-over
-    for a, b in itertools.pairwise(out[299:]):
+    # into the hand-over: from the last period at rest (the cylinder moves 6 µm a period
+    # then, published at rest) to the first driven one
+    assert abs(out[300].position_m - out[299].position_m) < 1e-5
+    for a, b in itertools.pairwise(out[300:]):
         assert abs(b.position_m - a.position_m - DT * (a.velocity_m_s + b.velocity_m_s) / 2) \
-            < 1e-5
+            < 1e-6
         assert abs(b.velocity_m_s - a.velocity_m_s
                    - DT * (a.acceleration_m_s2 + b.acceleration_m_s2) / 2) < 1e-3
 

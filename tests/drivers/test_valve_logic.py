@@ -228,3 +228,16 @@ def test_enable_off_nulls_at_once_and_on_again_waits_for_a_command() -> None:
     assert lg.command(4.0, True, MS, MS).mode == "disabled"
     assert lg.enable(True) is None
     assert lg.command(4.0, True, 2 * MS, 2 * MS).voltage_v == 4.0
+
+
+def test_after_a_null_outside_a_decision_the_slew_limit_starts_from_zero_volts() -> None:
+    """~/enable off and on again before the next command: the valve is at 0 V, so the next
+    command ramps from 0 V, not from the 1 V it had before (no step at the slew limit)."""
+    lg = logic(slew_rate_v_s=1000.0)  # 0.5 V per 0.5 ms period
+    for k in range(3):
+        lg.command(5.0, True, k * MS // 2, k * MS // 2)
+    assert lg.command(5.0, True, 3 * MS // 2, 3 * MS // 2).voltage_v == pytest.approx(1.5)
+    assert lg.enable(False) is not None
+    lg.nulled()  # the node wrote 0 V to the backend
+    assert lg.enable(True) is None
+    assert lg.command(5.0, True, 2 * MS, 2 * MS).voltage_v == pytest.approx(0.5)

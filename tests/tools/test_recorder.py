@@ -393,23 +393,28 @@ def test_losses_that_dds_reports_are_counted_logged_and_kept_in_the_bag(
         for _ in range(4):
             rec._poll_lost()
         assert rec.counters.dds_lost[topic] == 5
-        assert rec.counters.lost[topic] == 5  # no sequence gap: the larger of the two views
+        rec.counters.gaps[topic] = 4  # a reported loss leaves a gap too: not added twice
+        assert rec.counters.lost[topic] == 5
         assert rec.counters.summary().endswith(f"; lost: {topic} 5")  # the log and ~/status
         rec.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
-    meta = (bag / "metadata.yaml").read_text()
-    assert f"{topic}=5" in meta
-    assert "boom_tools.lost_reported_by_dds" in meta
+    import yaml
+
+    custom = yaml.safe_load((bag / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"]["custom_data"]
+    assert custom["boom_tools.lost_reported_by_dds"] == f"{topic}=5"
+    assert custom["boom_tools.lost_sequence_gaps"] == f"{topic}=4"
+    assert custom["boom_tools.lost"] == f"{topic}=5"
 
 
 def test_skipped_publication_sequence_numbers_count_as_lost_with_one_publisher() -> None:
     from boom_tools.recorder import RecorderCounters
 
-    c = RecorderCounters(received={"/a": 0}, dds_lost={"/a": 0}, gaps={"/a": 0})
+    c = RecorderCounters(received={"/a": 0}, dds_lost={"/a": 2}, gaps={"/a": 0})
     c.sequence("/a", None, 7, single=True)  # the first message: nothing to compare with
     c.sequence("/a", 7, 8, single=True)
     c.sequence("/a", 8, 12, single=True)  # 9, 10, 11 missing
     c.sequence("/a", 12, 20, single=False)  # two publishers: their numbers interleave
     c.sequence("/a", 20, None, single=True)  # no number in the message info
-    assert c.gaps["/a"] == 3 and c.lost["/a"] == 3
+    assert c.gaps["/a"] == 3 and c.lost["/a"] == 3  # the larger of gaps and DDS's 2

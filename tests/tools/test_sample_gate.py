@@ -30,6 +30,24 @@ def test_a_lagging_topic_holds_the_sample_back_for_a_few_polls_only() -> None:
     assert g.waits == COHERENCE_POLLS
 
 
+def test_a_sample_already_offered_is_not_waited_for_again() -> None:
+    g = SampleGate(PERIOD, coherent=True)
+    assert g.offer(120 * MS, [120 * MS])
+    # polled again before the next trigger, with a copy of an earlier interval still newest
+    # on another topic (a topic that stopped): no wait counted for a sample already sent
+    assert not g.offer(120 * MS, [100 * MS])
+    assert g.waits == 0
+
+
+def test_the_waits_start_again_for_each_sample() -> None:
+    g = SampleGate(PERIOD, coherent=True)
+    for trigger in (120, 140):  # a topic stuck at 100 ms holds each new sample back again
+        held = [g.offer(trigger * MS, [100 * MS]) for _ in range(COHERENCE_POLLS)]
+        assert held == [False] * COHERENCE_POLLS
+        assert g.offer(trigger * MS, [100 * MS])
+    assert g.waits == 2 * COHERENCE_POLLS
+
+
 def test_the_lagging_topic_arriving_releases_the_sample_at_once() -> None:
     g = SampleGate(PERIOD, coherent=True)
     assert not g.offer(120 * MS, [100 * MS])

@@ -266,8 +266,8 @@ class ValveLogic:
         values: The valve_driver parameters (SCHEMA names), normalized.
 
     The caller feeds commands (`command`), operator commands (`manual`), stroke positions
-    (`position`) and the clock (`tick`), and sets `active` (lifecycle), `output.enabled`
-    (~/enable), `override` and `monitor_only`.
+    (`position`) and the clock (`tick`), and sets `active` (lifecycle), `enable` (~/enable),
+    `override` and `monitor_only`; `nulled` when it wrote 0 V to the valve itself.
     """
 
     def __init__(self, values: Mapping[str, Any]) -> None:
@@ -323,6 +323,14 @@ class ValveLogic:
         if was and not self.output.enabled:
             return Decision(0.0, False, False, "disabled")
         return None
+
+    def nulled(self) -> None:
+        """The valve was set to 0 V outside a decision.
+
+        (configure, deactivate, ~/enable off, override off): the slew limit then works from
+        0 V at the next period, not from the voltage before.
+        """
+        self._last_out = 0.0
 
     def reset_watchdog(self) -> None:
         """Forget the last command (activation): the watchdog arms on the next command."""

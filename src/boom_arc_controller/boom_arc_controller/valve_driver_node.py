@@ -162,6 +162,7 @@ class ValveDriverNode(LifecycleNode):
     def _null_backend(self) -> None:
         if self.backend is not None:
             self.backend.write(0.0)
+        self.logic.nulled()
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Open the backend and write 0 V."""
