@@ -187,6 +187,8 @@ class ControllerNode(Node):
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
         self.stage = ControllerStage(supervisor_config(v), v["control_period_s"])
+        # the stage's own objects under the names the node has always had (tests read them);
+        # the stage never replaces them
         self.supervisor = self.stage.supervisor
         self.hold = self.stage.hold
         self.bounds = InputBounds()
