@@ -265,3 +265,20 @@ def test_non_finite_commands_are_an_error_on_diagnostics(ctx: Context) -> None:
         assert (values["non_finite"], values["mode"]) == ("1", "fault")
     finally:
         h.close()
+
+
+def test_after_enable_off_and_on_the_slew_limit_ramps_from_zero_volts(ctx: Context) -> None:
+    """The driver nulls the valve itself on ~/enable off; the next command after ~/enable on
+    must ramp from that 0 V (ValveLogic.nulled), not from the voltage before the null."""
+    h = Harness(ctx, parameter_overrides=[Parameter("slew_rate_v_s", value=1000.0),
+                                          Parameter("deadline_s", value=1.0)])
+    try:
+        half_ms = 500_000
+        out = [h.command(Time(sec=1, nanosec=k * half_ms), 5.0).voltage_v for k in range(4)]
+        assert out == pytest.approx([0.0, 0.5, 1.0, 1.5])  # 0.5 V per 0.5 ms period
+        assert h.set_enabled(False).success
+        assert h.set_enabled(True).success
+        after = h.command(Time(sec=1, nanosec=4 * half_ms), 5.0)
+        assert after.enabled and after.voltage_v == pytest.approx(0.5)  # not 2.0
+    finally:
+        h.close()

@@ -418,3 +418,34 @@ def test_skipped_publication_sequence_numbers_count_as_lost_with_one_publisher()
     c.sequence("/a", 12, 20, single=False)  # two publishers: their numbers interleave
     c.sequence("/a", 20, None, single=True)  # no number in the message info
     assert c.gaps["/a"] == 3 and c.lost["/a"] == 3  # the larger of gaps and DDS's 2
+
+
+def test_what_is_queued_at_the_end_is_taken_before_the_bag_closes(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch
+                                                                   ) -> None:
+    """The recorder's poll timer never runs here (its node is not spun), so every message is
+    still in the DDS queue when the node is destroyed: the final drain alone must put all of
+    them into the bag (without it the bag would be empty)."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    bag = tmp_path / "final"
+    try:
+        source = _Source(ctx)
+        rec = RecorderNode(context=ctx, parameter_overrides=[
+            rclpy.parameter.Parameter("bag", value=str(bag)),
+            rclpy.parameter.Parameter("parameters_from", value=""),
+            rclpy.parameter.Parameter("topics",
+                                      value="/boom/valve/command /boom/height/left /clock")])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(source)  # the recorder is not added: no drain before destroy_node
+        _spin_until(ex, lambda: all(p.get_subscription_count() == 1 for p in source.pubs))
+        source.publish_all()
+        for pub in source.pubs:
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        assert sum(rec.counters.received.values()) == 0  # nothing taken yet
+        rec.destroy_node()
+        source.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    _check_bag(bag)
