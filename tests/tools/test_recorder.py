@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 import rclpy
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.executors import SingleThreadedExecutor
@@ -122,6 +123,25 @@ def _spin_until(executor: Any, done: Any, max_spins: int = 3000) -> None:
             return
         executor.spin_once(timeout_sec=0.05)
     raise AssertionError("condition not reached within the spin bound")
+
+
+@pytest.fixture
+def local_ctx(monkeypatch: pytest.MonkeyPatch) -> Iterator[rclpy.Context]:
+    """An own context that discovers nothing outside this process, shut down at the end."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _recorder(ctx: rclpy.Context, bag: Path, topics: str, **more: Any) -> RecorderNode:
+    """A recorder of ``topics`` into ``bag`` that fetches no parameters (plus ``more``)."""
+    values = {"bag": str(bag), "topics": topics, "parameters_from": "", **more}
+    return RecorderNode(context=ctx, parameter_overrides=[
+        rclpy.parameter.Parameter(k, value=v) for k, v in values.items()])
 
 
 def test_round_trip_in_process_with_parameters(tmp_path: Path) -> None:
@@ -269,79 +289,61 @@ def test_bag_is_closed_and_complete_after_signal(tmp_path: Path, sig: int) -> No
 
 
 def test_messages_overwritten_in_the_recorders_queue_are_counted_as_lost(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, local_ctx: rclpy.Context) -> None:
     """A keep-last reader history that overflows drops silently in DDS; the recorder counts
     the gap in the publication sequence numbers (one publisher on the topic)."""
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    try:
-        source = _Source(ctx)
-        rec = RecorderNode(context=ctx, parameter_overrides=[
-            rclpy.parameter.Parameter("bag", value=str(tmp_path / "gap")),
-            rclpy.parameter.Parameter("topics", value="/boom/valve/command"),
-            rclpy.parameter.Parameter("parameters_from", value=""),
-            rclpy.parameter.Parameter("queue_depth", value=5)])
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(source)
-        _spin_until(ex, lambda: source.pubs[0].get_subscription_count() == 1)
-        pub = source.pubs[0]
-        pub.publish(_messages(0)[0])
-        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        assert rec.drain() == 1
-        for k in range(1, 51):
-            pub.publish(_messages(k)[0])
-        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        assert rec.drain() == 5  # the last five: 46..50
-        assert rec.counters.lost["/boom/valve/command"] == 45
-        rec.destroy_node()
-        source.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    ctx = local_ctx
+    source = _Source(ctx)
+    rec = _recorder(ctx, tmp_path / "gap", "/boom/valve/command", queue_depth=5)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(source)
+    _spin_until(ex, lambda: source.pubs[0].get_subscription_count() == 1)
+    pub = source.pubs[0]
+    pub.publish(_messages(0)[0])
+    assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+    assert rec.drain() == 1
+    for k in range(1, 51):
+        pub.publish(_messages(k)[0])
+    assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+    assert rec.drain() == 5  # the last five: 46..50
+    assert rec.counters.lost["/boom/valve/command"] == 45
+    rec.destroy_node()
+    source.destroy_node()
     assert "/boom/valve/command=45" in (tmp_path / "gap" / "metadata.yaml").read_text()
 
 
 def test_disk_full_during_the_run_stops_recording_keeps_what_was_written(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, local_ctx: rclpy.Context, monkeypatch: pytest.MonkeyPatch) -> None:
     """sqlite3 storage on a full disk raises sqlite3.OperationalError, not OSError: the
     recorder stops with the error on its status and keeps the messages written before."""
     import sqlite3
 
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
+    ctx = local_ctx
     bag = tmp_path / "full"
-    try:
-        source = _Source(ctx)
-        rec = RecorderNode(context=ctx, parameter_overrides=[
-            rclpy.parameter.Parameter("bag", value=str(bag)),
-            rclpy.parameter.Parameter("storage", value="sqlite3"),
-            rclpy.parameter.Parameter("topics", value="/boom/valve/command"),
-            rclpy.parameter.Parameter("parameters_from", value="")])
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(source)
-        _spin_until(ex, lambda: source.pubs[0].get_subscription_count() == 1)
-        pub = source.pubs[0]
-        for k in range(5):
-            pub.publish(_messages(k)[0])
-        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        assert rec.drain() == 5
+    source = _Source(ctx)
+    rec = _recorder(ctx, bag, "/boom/valve/command", storage="sqlite3")
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(source)
+    _spin_until(ex, lambda: source.pubs[0].get_subscription_count() == 1)
+    pub = source.pubs[0]
+    for k in range(5):
+        pub.publish(_messages(k)[0])
+    assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+    assert rec.drain() == 5
 
-        def full(*_args: Any) -> None:
-            raise sqlite3.OperationalError("database or disk is full")
+    def full(*_args: Any) -> None:
+        raise sqlite3.OperationalError("database or disk is full")
 
-        monkeypatch.setattr(rec.writer, "write", full)
-        for k in range(5, 10):
-            pub.publish(_messages(k)[0])
-        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        assert rec.drain() == 0
-        assert rec.write_error.startswith(f"writing {bag} failed: database or disk is full")
-        assert rec.drain() == 0  # stopped: nothing more is taken
-        monkeypatch.undo()  # the disk has room again for the close (index, metadata)
-        rec.destroy_node()
-        source.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    monkeypatch.setattr(rec.writer, "write", full)
+    for k in range(5, 10):
+        pub.publish(_messages(k)[0])
+    assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+    assert rec.drain() == 0
+    assert rec.write_error.startswith(f"writing {bag} failed: database or disk is full")
+    assert rec.drain() == 0  # stopped: nothing more is taken
+    monkeypatch.undo()  # the disk has room again for the close (index, metadata)
+    rec.destroy_node()
+    source.destroy_node()
     reader = Reader(bag)
     reader.open()
     try:
@@ -370,37 +372,26 @@ class _LostEvent:
 
 
 def test_losses_that_dds_reports_are_counted_logged_and_kept_in_the_bag(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, local_ctx: rclpy.Context) -> None:
     """Fast DDS raises message_lost rarely and not on demand, so the event handle is replaced
     by one that reports 3 and then 2 lost messages: the recorder adds them up per topic, its
     summary (its log line and ~/status) names them, and the bag's metadata carries them
     (boom_tools.lost*)."""
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
     bag = tmp_path / "dds_lost"
     topic = "/boom/valve/command"
-    try:
-        rec = RecorderNode(context=ctx, parameter_overrides=[
-            rclpy.parameter.Parameter("bag", value=str(bag)),
-            rclpy.parameter.Parameter("topics", value=topic),
-            rclpy.parameter.Parameter("parameters_from", value="")])
-        name, sub, real = rec._subs[0]
-        assert name == topic and real is not None  # the real handle exists and is polled
-        rec._poll_lost()  # the real one: nothing lost
-        assert rec.counters.dds_lost[topic] == 0
-        rec._subs[0] = (name, sub, _LostEvent([3, 0, 2]))
-        for _ in range(4):
-            rec._poll_lost()
-        assert rec.counters.dds_lost[topic] == 5
-        rec.counters.gaps[topic] = 4  # a reported loss leaves a gap too: not added twice
-        assert rec.counters.lost[topic] == 5
-        assert rec.counters.summary().endswith(f"; lost: {topic} 5")  # the log and ~/status
-        rec.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-    import yaml
-
+    rec = _recorder(local_ctx, bag, topic)
+    name, sub, real = rec._subs[0]
+    assert name == topic and real is not None  # the real handle exists and is polled
+    rec._poll_lost()  # the real one: nothing lost
+    assert rec.counters.dds_lost[topic] == 0
+    rec._subs[0] = (name, sub, _LostEvent([3, 0, 2]))
+    for _ in range(4):
+        rec._poll_lost()
+    assert rec.counters.dds_lost[topic] == 5
+    rec.counters.gaps[topic] = 4  # a reported loss leaves a gap too: not added twice
+    assert rec.counters.lost[topic] == 5
+    assert rec.counters.summary().endswith(f"; lost: {topic} 5")  # the log and ~/status
+    rec.destroy_node()
     custom = yaml.safe_load((bag / "metadata.yaml").read_text())[
         "rosbag2_bagfile_information"]["custom_data"]
     assert custom["boom_tools.lost_reported_by_dds"] == f"{topic}=5"
@@ -420,32 +411,22 @@ def test_skipped_publication_sequence_numbers_count_as_lost_with_one_publisher()
     assert c.gaps["/a"] == 3 and c.lost["/a"] == 3  # the larger of gaps and DDS's 2
 
 
-def test_what_is_queued_at_the_end_is_taken_before_the_bag_closes(tmp_path: Path,
-                                                                   monkeypatch: pytest.MonkeyPatch
-                                                                   ) -> None:
+def test_what_is_queued_at_the_end_is_taken_before_the_bag_closes(
+        tmp_path: Path, local_ctx: rclpy.Context) -> None:
     """The recorder's poll timer never runs here (its node is not spun), so every message is
     still in the DDS queue when the node is destroyed: the final drain alone must put all of
     them into the bag (without it the bag would be empty)."""
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
+    ctx = local_ctx
     bag = tmp_path / "final"
-    try:
-        source = _Source(ctx)
-        rec = RecorderNode(context=ctx, parameter_overrides=[
-            rclpy.parameter.Parameter("bag", value=str(bag)),
-            rclpy.parameter.Parameter("parameters_from", value=""),
-            rclpy.parameter.Parameter("topics",
-                                      value="/boom/valve/command /boom/height/left /clock")])
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(source)  # the recorder is not added: no drain before destroy_node
-        _spin_until(ex, lambda: all(p.get_subscription_count() == 1 for p in source.pubs))
-        source.publish_all()
-        for pub in source.pubs:
-            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        assert sum(rec.counters.received.values()) == 0  # nothing taken yet
-        rec.destroy_node()
-        source.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    source = _Source(ctx)
+    rec = _recorder(ctx, bag, "/boom/valve/command /boom/height/left /clock")
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(source)  # the recorder is not added: no drain before destroy_node
+    _spin_until(ex, lambda: all(p.get_subscription_count() == 1 for p in source.pubs))
+    source.publish_all()
+    for pub in source.pubs:
+        assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+    assert sum(rec.counters.received.values()) == 0  # nothing taken yet
+    rec.destroy_node()
+    source.destroy_node()
     _check_bag(bag)
