@@ -45,8 +45,11 @@ with the chance of that many with no effect at all (one in three per repeat).
     .venv/bin/python tools/bench_rerun.py --view process --control --load 0.05 [--graph-cpus 0 ...]
 
 ``--load DUTY`` (with ``--control``): each repeat also runs without the view but with a process
-that spins DUTY of each 10 ms on the view's CPUs: what a load of the view's size there costs
-the loop whatever it does, against what the view costs.
+that spins DUTY of each period of ``--load-hz`` (100 Hz unless given) on the view's CPUs: what
+a load of the view's size there costs the loop whatever it does, against what the view costs.
+``--load-hz 800`` gives the stand-in about as many wake-ups per second as the view has (the
+view's and the stand-in's wake-ups per second are printed: their threads' voluntary context
+switches, /proc).
 """
 
 from __future__ import annotations
@@ -80,6 +83,20 @@ _dom = itertools.count(60)  # ROS domains 60-79: below the tests' 120-217 (tests
 def _proc_cpu_s(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _proc_wakes(pid: int) -> int:
+    """Voluntary context switches of all threads of process ``pid`` so far (/proc): each is a
+    wait the thread woke from (a message, a timer, a lock)."""
+    total = 0
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            for line in (task / "status").read_text().splitlines():
+                if line.startswith("voluntary_ctxt_switches:"):
+                    total += int(line.split()[1])
+        except FileNotFoundError:  # a thread that ended meanwhile
+            continue
+    return total
 
 
 def _machine_busy() -> tuple[float, float]:
@@ -124,11 +141,14 @@ while True:
 """
 
 
-def _start_load(duty: float, cpus: str) -> subprocess.Popen[bytes]:
-    """A process that spins ``duty`` of each 10 ms and sleeps the rest (on ``cpus``): the
-    view's CPU use at its wake-up rate (100 Hz polls), without DDS, rerun or the view."""
+def _start_load(duty: float, cpus: str, rate_hz: float = 100.0) -> subprocess.Popen[bytes]:
+    """A process that spins ``duty`` of each 1/``rate_hz`` and sleeps the rest (on ``cpus``):
+    the view's CPU use, at its poll rate (100 Hz) or at about its wake-up rate (800 Hz),
+    without DDS, rerun or the view."""
+    period_s = 1.0 / rate_hz
     return subprocess.Popen((["taskset", "-c", cpus] if cpus else []) +
-                            [sys.executable, "-c", _LOAD_LOOP, str(duty * 0.01), "0.01"])
+                            [sys.executable, "-c", _LOAD_LOOP, str(duty * period_s),
+                             str(period_s)])
 
 
 def _wait_view_matched(graph: Graph, view: subprocess.Popen[str], sources: str,
@@ -167,28 +187,43 @@ def _spin_to_end(graph: Graph, duration_s: float) -> dict[str, Any]:
 
 def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float,
                 tmp: Path, nice: int = 0, decimated: bool = True,
-                period_s: float = 0.0005, view_cpus: str = "") -> dict[str, Any]:
+                period_s: float = 0.0005, view_cpus: str = "",
+                load_pid: int | None = None,
+                slow_hz: float | None = None) -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
     every graph publisher it reads (rerun's ~3 s import is over by then). The view's CPU is
     its process's user + system time over the run (/proc), its counters come from the line it
-    logs when it closes (SIGINT after the run).
+    logs when it closes (SIGINT after the run). ``load_pid``: a stand-in load process whose
+    wake-ups over the run are counted as the view's are. ``slow_hz``: every topic the view
+    reads comes at this rate (the nodes' view_rate_hz, the status and platform every
+    1/(slow_hz · period) periods) and the view logs at it.
     """
     dom = next(_dom)
+    over: dict[str, dict[str, Any]] = {
+        "controller": {"controller": "arc", "control_period_s": period_s},
+        "setpoint": {"control_period_s": period_s},
+        "plant_sim": {"scenario": TC1, "mode": "realtime", "duration_s": duration_s,
+                      "control_period_s": period_s}}
+    if slow_hz is not None:
+        every = max(1, round(1.0 / (slow_hz * period_s)))
+        for node in ("roll_estimator", "setpoint", "valve_driver", "plant_sim"):
+            over.setdefault(node, {})["view_rate_hz"] = slow_hz
+        over["controller"]["status_every"] = every
+        over["plant_sim"]["platform_every"] = every
+        rate_hz = slow_hz
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
     view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated, view_cpus)
             if with_view else None)
-    graph = Graph(CONFIG, {"controller": {"controller": "arc", "control_period_s": period_s},
-                           "setpoint": {"control_period_s": period_s},
-                           "plant_sim": {"scenario": TC1, "mode": "realtime",
-                                         "duration_s": duration_s,
-                                         "control_period_s": period_s}}, dom)
+    graph = Graph(CONFIG, over, dom)
     m: dict[str, Any] = {}
     try:
         if view is not None:
             m["view_match_s"] = _wait_view_matched(graph, view, sources, decimated)
             vcpu0 = _proc_cpu_s(view.pid)
+        other = view.pid if view is not None else load_pid
+        wakes0 = _proc_wakes(other) if other is not None else 0
         busy0 = _machine_busy()
         start = time.perf_counter()
         m.update(_spin_to_end(graph, duration_s))
@@ -196,6 +231,8 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
         busy1 = _machine_busy()
         m["machine_busy_pct"] = 100.0 * (busy1[0] - busy0[0]) / max(busy1[1] - busy0[1], 1.0)
         m["load_avg"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+        if other is not None:
+            m["other_wakes_per_s"] = (_proc_wakes(other) - wakes0) / wall
         if view is not None:
             m["view_cpu_s"] = _proc_cpu_s(view.pid) - vcpu0
             m["view_wall_s"] = wall
@@ -371,18 +408,21 @@ def _what_it_reads(sources: str, decimated: bool) -> str:
     return f"{', '.join(fast)} ({rate}) and {', '.join(slow)} (100 Hz)"
 
 
+SLOW = "view reads copies, slow"
+"""--slow-hz: the label of the run where every topic the view reads comes at that rate."""
+
 CONTROL = "without, again"
 """--control: the label of the second run without the view in each repeat (an A/A control)."""
 
 
-def _cases(reads: str, control: bool = False,
-           load: bool = False) -> list[tuple[str, bool | None]]:
+def _cases(reads: str, control: bool = False, load: bool = False,
+           slow: bool = False) -> list[tuple[str, bool | None]]:
     """(label, decimated or None for no view) of one repeat, in the order they run."""
     views = [(r, READS[r]) for r in READS if reads in (r, "both")]
     again = [(CONTROL, None)] if control else []
     stand_in = [(LOAD, None)] if load else []
     return [("without", None), *again, *stand_in,
-            *((f"view reads {r}", d) for r, d in views)]
+            *((f"view reads {r}", d) for r, d in views), *([(SLOW, True)] if slow else [])]
 
 
 def main_process(args: argparse.Namespace) -> None:
@@ -410,9 +450,12 @@ def main_process(args: argparse.Namespace) -> None:
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
     if args.repeats < 1:
         return  # --repeats 0: the publication cost only
-    cases = _cases(args.reads, args.control, args.load > 0)
+    cases = _cases(args.reads, args.control, args.load > 0, args.slow_hz > 0)
+    if args.slow_hz:
+        print(f"{SLOW}: every topic the view reads at {args.slow_hz:g} Hz (also the status and "
+              f"platform topics, for all their readers) and the view logging at it", flush=True)
     for label, decimated in cases[1:]:
-        if decimated is not None:
+        if decimated is not None and label != SLOW:
             print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
     rows: dict[tuple[int, str], dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -420,22 +463,27 @@ def main_process(args: argparse.Namespace) -> None:
             turn = rep % len(cases)  # rotate the order: a drift of the machine hits each case
             for label, decimated in cases[turn:] + cases[:turn]:
                 with_view = decimated is not None
-                load = _start_load(args.load, args.view_cpus) if label == LOAD else None
+                load = (_start_load(args.load, args.view_cpus, args.load_hz)
+                        if label == LOAD else None)
                 try:
                     m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
                                     Path(tmp), args.view_nice, bool(decimated), args.period_s,
-                                    args.view_cpus)
+                                    args.view_cpus, load.pid if load is not None else None,
+                                    args.slow_hz if label == SLOW else None)
                 finally:
                     if load is not None:
                         load.kill()
                         load.wait()
                 rows[(rep + 1, label)] = m
                 pin = f", CPUs {args.view_cpus}" if args.view_cpus else ""
+                hz = args.slow_hz if label == SLOW else args.rate_hz
                 what = (f"with rerun_view as its own process ({args.sources}, "
-                        f"{args.rate_hz:g} Hz, nice {args.view_nice}{pin}, {label})" if with_view
+                        f"{hz:g} Hz, nice {args.view_nice}{pin}, {label})" if with_view
                         else f"without rerun_view, {100 * args.load:g} % of a core spun"
-                        f"{pin} instead" if label == LOAD else "without rerun_view")
-                extra = ""
+                        f" at {args.load_hz:g} Hz{pin} instead" if label == LOAD
+                        else "without rerun_view")
+                extra = (f"; stand-in wakes {m['other_wakes_per_s']:.0f}/s"
+                         if label == LOAD else "")
                 if with_view:
                     v = m["view_counters"]
                     extra = (f"; view process: offered {v.get('offered')}, dropped "
@@ -443,6 +491,7 @@ def main_process(args: argparse.Namespace) -> None:
                              f"{v.get('errors')}, .rrd {m['rrd_mb']:.1f} MB, CPU "
                              f"{m['view_cpu_s']:.2f} s "
                              f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), "
+                             f"wakes {m['other_wakes_per_s']:.0f}/s, "
                              f"exit {m['view_rc']}, subscribed after "
                              f"{m['view_match_s']:.1f} s")
                 print(f"[{rep + 1}] realtime {1e-3 / args.period_s:g} kHz, graph in this "
@@ -540,8 +589,15 @@ def main() -> None:
     ap.add_argument("--load", type=float, default=0.0, metavar="DUTY",
                     help="--view process --control: each repeat also runs without the view "
                          "but with a process that spins DUTY of a core (e.g. 0.05, the view's "
-                         "share) at 100 Hz on the view's CPUs: what any such load there costs "
+                         "share) at --load-hz on the view's CPUs: what any such load there costs "
                          "the loop, apart from what the view does")
+    ap.add_argument("--load-hz", type=float, default=100.0, metavar="HZ",
+                    help="--load: the stand-in's wake-ups per second, each followed by its "
+                         "spin (100: the view's poll rate; about 800: all the view's wake-ups)")
+    ap.add_argument("--slow-hz", type=float, default=0.0, metavar="HZ",
+                    help="--view process: each repeat also runs the view with every topic it "
+                         "reads at this rate (the nodes' view_rate_hz, the status and platform "
+                         "topics) and logging at it: does the view's cost follow its messages?")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
@@ -555,6 +611,11 @@ def main() -> None:
     args = ap.parse_args()
     if not 0.0 <= args.load < 1.0:
         raise SystemExit(f"bench_rerun: --load {args.load}: a duty in [0, 1)")
+    if not 1.0 <= args.load_hz <= 10000.0:
+        raise SystemExit(f"bench_rerun: --load-hz {args.load_hz}: a rate in [1, 10000] Hz")
+    if args.slow_hz and not (0.1 <= args.slow_hz <= 50.0 and args.view == "process"):
+        raise SystemExit(f"bench_rerun: --slow-hz {args.slow_hz}: a rate in [0.1, 50] Hz, "
+                         "with --view process")
     if args.load and not args.control:
         raise SystemExit("bench_rerun: --load needs --control (its summary compares the runs)")
     if args.view == "process":
