@@ -10,6 +10,10 @@ controller:
     bump_time_constant_s: 0.05  # [s], in (0, 10]
     # publish /boom/controller/status every N periods.
     status_every: 20  # in [1, 100000]
+    # rate of the decimated copy of /boom/controller/status on <topic>/view, for the live view
+    # (first message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
+    # docs/LIVE_VIEW.md).
+    view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # PI proportional gain (paper: 1500).
     pi.kp_v_m: 1500.0  # [V/m], in [0, 1000000]
     # PI integral gain (paper: 500).

@@ -29,8 +29,9 @@ that publication cost only.
     .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats N] [--period-s T]
 
 ``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
-``<topic>/view`` copies and the 100 Hz status and platform topics), ``full-rate`` (``decimated:
-false``: the 2 kHz topics themselves, the design before the copies) or ``both`` (each repeat
+``<topic>/view`` copies, also of the status and platform topics), ``full-rate`` (``decimated:
+false``: the 2 kHz topics themselves and the 100 Hz status and platform, the design before the
+copies) or ``both`` (each repeat
 runs without the view, with it on the copies and with it on the 2 kHz topics, the order
 rotated from repeat to repeat; a last table row gives the medians, then the differences to the
 run without the view of the same repeat).
@@ -399,13 +400,14 @@ READS = {"copies": True, "full-rate": False}
 
 
 def _what_it_reads(sources: str, decimated: bool) -> str:
-    from boom_tools.live_view import VIEWED, view_topics
+    from boom_tools.live_view import CONTROL_RATE, view_topics
 
     topics = view_topics(sources, decimated)
-    fast = sorted(w for w, t in topics.items() if t in VIEWED)
-    rate = "the nodes' 50 Hz copies" if decimated else "2 kHz"
-    slow = sorted(w for w, t in topics.items() if t not in VIEWED)
-    return f"{', '.join(fast)} ({rate}) and {', '.join(slow)} (100 Hz)"
+    if decimated:
+        return f"{', '.join(sorted(topics))} (the nodes' 50 Hz copies)"
+    fast = sorted(w for w, t in topics.items() if t in CONTROL_RATE)
+    slow = sorted(w for w, t in topics.items() if t not in CONTROL_RATE)
+    return f"{', '.join(fast)} (2 kHz) and {', '.join(slow)} (100 Hz)"
 
 
 SLOW = "view reads copies, slow"

@@ -92,11 +92,13 @@ NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {
     "roll_estimator": ("boom_sensors.roll_estimator_node", "RollEstimatorNode", {}, ("_pub",)),
     "setpoint": ("boom_arc_controller.setpoint_node", "SetpointNode", {}, ("pub",)),
     "valve_driver": ("boom_arc_controller.valve_driver_node", "ValveDriverNode", {}, ("_pub",)),
+    "controller": ("boom_arc_controller.controller_node", "ControllerNode", {},
+                   ("pub_status",)),
     "cylinder_sensor": ("boom_sensors.cylinder_sensor_node", "CylinderSensorNode",
                         {"autostart": False}, ("_pub",)),
     "plant_sim": ("boom_plant_sim.plant_sim_node", "PlantSimNode",
                   {"scenario": str(ROOT / "config" / "scenarios" / "paper_tc1.yaml"),
-                   "duration_s": 0.01}, ("pub_state", "pub_truth")),
+                   "duration_s": 0.01}, ("pub_state", "pub_truth", "pub_platform")),
 }
 
 
@@ -117,5 +119,20 @@ def test_view_rate_is_set_at_start_and_at_run_time(ctx: Context, name: str) -> N
         # rclpy's own range check (the descriptor's floating_point_range) answers first
         assert not bad.successful and "view_rate_hz" in bad.reason and "-1.0" in bad.reason
         assert [p._grid.period_ns for p in pubs] == [100_000_000] * len(pubs)  # unchanged
+    finally:
+        node.destroy_node()
+
+
+def test_a_remapped_topic_sends_its_copy_beside_its_own_name(ctx: Context) -> None:
+    """The hot-standby controller's status is remapped (ros_graph.standby_setup): its copy
+    goes to <remapped topic>/view, not onto the primary's /boom/controller/status/view."""
+    import rclpy
+
+    node = rclpy.create_node("standby", context=ctx, cli_args=[
+        "--ros-args", "-r", "/boom/controller/status:=/boom/controller_standby/status"])
+    try:
+        pub = ViewedPublisher(node, RollEstimate, "/boom/controller/status", PUBLISH_QOS, 50.0)
+        assert pub.full.topic_name == "/boom/controller_standby/status"
+        assert pub.view.topic_name == "/boom/controller_standby/status/view"
     finally:
         node.destroy_node()

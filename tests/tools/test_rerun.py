@@ -178,11 +178,11 @@ def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path,
                                             decimated: bool) -> None:
     """Polled by hand (start_polling=False): which samples are logged depends on stamps only.
 
-    decimated (the default): the view reads the /view copies of the control-rate topics, and
-    the 100 Hz platform motion as it is; false: the topics themselves (a replayed bag)."""
+    decimated (the default): the view reads the /view copies of every topic, the 100 Hz
+    platform motion's too; false: the topics themselves (a replayed bag)."""
     wire = {t: w for w, t in view_topics("all", decimated).items()}
     assert (wire["/sim/truth"], wire["/platform/motion"]) == (
-        ("/sim/truth/view", "/platform/motion") if decimated else
+        ("/sim/truth/view", "/platform/motion/view") if decimated else
         ("/sim/truth", "/platform/motion"))
     rrd = tmp_path / "live.rrd"
     view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
@@ -355,23 +355,27 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
             graph.spin_until(lambda: False, max_spins=2_000_000)
             assert graph.plant.lost == 0
             traces.append(graph.plant.roll_trace())
-            # the view reads the /view copies: no reader on a control-rate topic of its own
+            # the view reads the /view copies: no reader of its own on a topic of the graph
             plant, n = graph.plant, graph.nodes
             readers = {"/sim/truth": plant.pub_truth.get_subscription_count(),
                        "/boom/cylinder/state": plant.pub_state.get_subscription_count(),
                        "/boom/roll": n["roll_estimator"]._pub.get_subscription_count(),
                        "/boom/cylinder/setpoint": n["setpoint"].pub.get_subscription_count(),
-                       "/boom/valve/applied": n["valve_driver"]._pub.get_subscription_count()}
+                       "/boom/valve/applied": n["valve_driver"]._pub.get_subscription_count(),
+                       "/platform/motion": plant.pub_platform.get_subscription_count(),
+                       "/boom/controller/status":
+                           n["controller"].pub_status.get_subscription_count()}
             reader_counts.append(readers)
             copies = [plant.pub_truth.view_sent, plant.pub_state.view_sent,
                       n["roll_estimator"]._pub.view_sent, n["setpoint"].pub.view_sent,
-                      n["valve_driver"]._pub.view_sent]
+                      n["valve_driver"]._pub.view_sent, plant.pub_platform.view_sent,
+                      n["controller"].pub_status.view_sent]
             if view is not None:
                 # 0.5 s at 50 Hz: one copy per 20 ms of stamp time once the view was matched
                 assert all(20 <= c <= 25 for c in copies), copies
                 counters = view.close()
             else:
-                assert copies == [0] * 5  # nobody subscribes: no copy is sent
+                assert copies == [0] * 7  # nobody subscribes: no copy is sent
         finally:
             if view is not None:
                 view.destroy_node()

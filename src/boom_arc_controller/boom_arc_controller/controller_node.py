@@ -40,8 +40,10 @@ from std_srvs.srv import Trigger
 
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
 from boom_sensors import ros_intra as intra
+from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
@@ -103,6 +105,7 @@ SCHEMA = Schema(
               "a gain change", unit="s", exclusive_min=True, min=0.0, max=10.0),
         Param("status_every", 20, "publish /boom/controller/status every N periods", min=1,
               max=100000),
+        view_rate_param("/boom/controller/status"),
         Param("pi.kp_v_m", _P.kp_v_m, "PI proportional gain (paper: 1500)", unit="V/m", min=0.0,
               max=1e6),
         Param("pi.ki_v_m_s", _P.ki_v_m_s, "PI integral gain (paper: 500)", unit="V/(m s)",
@@ -199,8 +202,8 @@ class ControllerNode(Node):
         self._count = 0
         self.pub_cmd = intra.create_publisher(self, ValveCommand, "/boom/valve/command",
                                               PUBLISH_QOS)
-        self.pub_status = self.create_publisher(ControllerStatus, "/boom/controller/status",
-                                                PUBLISH_QOS)
+        self.pub_status = ViewedPublisher(self, ControllerStatus, "/boom/controller/status",
+                                          PUBLISH_QOS, v["view_rate_hz"], intra=False)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.pairer = self._new_pairer()
         intra.create_subscription(self, CylinderSetpoint, "/boom/cylinder/setpoint",
@@ -244,6 +247,7 @@ class ControllerNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.stage.reconfigure(supervisor_config(values))
+        self.pub_status.set_view_rate(values["view_rate_hz"])
         self.values = values
 
     def _on_followed(self, event: ParameterEvent) -> None:
@@ -379,11 +383,12 @@ class ControllerNode(Node):
         self._count += 1
         transition = command.entered_hold or command.reengaged
         if transition or self._count % self.values["status_every"] == 0:
-            self._status(stamp)
+            self._status(stamp, force_view=transition)
         if transition or self._count % self.values["diagnostics_every_periods"] == 0:
             self._diagnostics(stamp)
 
-    def _status(self, stamp: Any) -> None:
+    def _status(self, stamp: Any, force_view: bool = False) -> None:
+        """Publish the status; ``force_view``: a hold or re-engage, also on the view's copy."""
         st = self.supervisor.status()
         h = self.hold
         msg = ControllerStatus()
@@ -397,7 +402,7 @@ class ControllerNode(Node):
         msg.control_v = float(self.stage.shadow_v)
         msg.holding = h.holding
         msg.hold_reason = h.reason
-        self.pub_status.publish(msg)
+        self.pub_status.publish(msg, force_view=force_view)
 
     def _diagnostics(self, stamp: Any) -> None:
         level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {

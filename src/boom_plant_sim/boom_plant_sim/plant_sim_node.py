@@ -83,7 +83,7 @@ SCHEMA = Schema(
         Param("diagnostics_every_periods", 2000, "publish the run's status (periods, lost "
               "lockstep periods) on /diagnostics every N periods, and at every lost period "
               "and at the end", min=1, max=1_000_000_000),
-        view_rate_param("/sim/truth and /boom/cylinder/state"),
+        view_rate_param("/sim/truth, /boom/cylinder/state and /platform/motion"),
         Param("metrics_out", "", "write the run's metrics.json here when the run ends "
               "('' = don't)", read_only=True),
         Param("left_position_m", 13.0, "lateral position of the left height sensor (+y left)",
@@ -163,7 +163,8 @@ class PlantSimNode(Node):
                                          PUBLISH_QOS, v["view_rate_hz"])
         self.pub_truth = ViewedPublisher(self, PlantTruth, "/sim/truth", PUBLISH_QOS,
                                          v["view_rate_hz"])
-        self.pub_platform = self.create_publisher(PlatformMotion, "/platform/motion", PUBLISH_QOS)
+        self.pub_platform = ViewedPublisher(self, PlatformMotion, "/platform/motion",
+                                            PUBLISH_QOS, v["view_rate_hz"], intra=False)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
                                   RELIABLE)
@@ -203,6 +204,7 @@ class PlantSimNode(Node):
         self.values = values
         self.pub_state.set_view_rate(values["view_rate_hz"])
         self.pub_truth.set_view_rate(values["view_rate_hz"])
+        self.pub_platform.set_view_rate(values["view_rate_hz"])
 
     # --- sampling and publishing
     def _publish_sample(self) -> None:

@@ -3,9 +3,11 @@
 The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
 reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
 and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
-publishes a control-rate topic the view shows also publishes a copy of it, decimated by stamp
+publishes a topic the view shows also publishes a copy of it, decimated by stamp
 time (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to
-``view_rate_hz``, on ``<topic>/view`` with the same type. The copy is sent only while
+``view_rate_hz``, on ``<topic>/view`` with the same type (the 100 Hz controller status and
+platform motion too: the view logs at 50 Hz, and each message it reads costs the graph's
+side of the link as well). The copy is sent only while
 something subscribes to it; that check runs at the decimated rate. A graph without a view pays
 the stamp read and the grid test per message: 0.5 µs per publication measured (0.87 against
 0.39 µs for a bare publish call on a stand-in publisher, timeit), 5 to 6 publications per
@@ -19,7 +21,7 @@ from typing import Any
 
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
-from . import ros_intra as intra
+from . import ros_intra as _intra
 from .decimation import VIEW_SUFFIX, GridDecimator, period_ns_of
 from .stamp_pairing import stamp_ns
 
@@ -43,12 +45,18 @@ class ViewedPublisher:
         topic: The control-rate topic.
         qos: Its QoS (the copy uses VIEW_QOS).
         view_rate_hz: Rate of the copy, Hz; 0 = none.
+        intra: The topic on the in-process bus (boom_sensors.ros_intra) for the chain's
+            topics; False: a plain rclpy publisher (a topic no node of the chain reads).
     """
 
     def __init__(self, node: Any, msg_type: Any, topic: str, qos: QoSProfile,
-                 view_rate_hz: float) -> None:
-        self.full = intra.create_publisher(node, msg_type, topic, qos)
-        self.view = node.create_publisher(msg_type, topic + VIEW_SUFFIX, VIEW_QOS)
+                 view_rate_hz: float, intra: bool = True) -> None:
+        self.full: Any = (_intra.create_publisher(node, msg_type, topic, qos) if intra
+                          else node.create_publisher(msg_type, topic, qos))
+        # from the resolved name: a node whose topic is remapped (the hot-standby controller's
+        # status) sends its copy beside its own topic, not on the unremapped one's copy
+        self.view = node.create_publisher(msg_type, self.full.topic_name + VIEW_SUFFIX,
+                                          VIEW_QOS)
         self._grid = GridDecimator(period_ns_of(view_rate_hz))
         self.view_sent = 0
         """Copies published on the view topic."""

@@ -31,6 +31,7 @@ from .traces import PLATFORM_DOFS, Channel
 
 __all__ = [
     "COHERENCE_POLLS",
+    "CONTROL_RATE",
     "SCENE_PATHS",
     "SCHEMA",
     "SERIES_PATHS",
@@ -54,19 +55,25 @@ SOURCES: dict[str, tuple[str, ...]] = {
 """Topic sets of the ``sources`` parameter: ``truth`` needs the fewest topics on the simulated
 graph, ``measured`` works on a sprayer (no /sim/truth)."""
 
-VIEWED = frozenset(("/sim/truth", "/boom/roll", "/boom/cylinder/state",
-                    "/boom/cylinder/setpoint", "/boom/valve/applied"))
-"""The control-rate topics whose publishers also send a decimated copy on ``<topic>/view``
-(boom_sensors.ros_view, parameter ``view_rate_hz`` of each node); /boom/controller/status and
-/platform/motion are 100 Hz already and are read as they are."""
+CONTROL_RATE = frozenset(("/sim/truth", "/boom/roll", "/boom/cylinder/state",
+                          "/boom/cylinder/setpoint", "/boom/valve/applied"))
+"""The 2 kHz topics: a due sample waits for their messages of its interval (SampleGate). Not
+/boom/controller/status and /platform/motion: their rates (status_every, platform_every) may
+be below the view's, and a sample would then wait on every poll."""
+
+VIEWED = frozenset(SOURCES["all"])
+"""The topics whose publishers also send a decimated copy on ``<topic>/view``
+(boom_sensors.ros_view, parameter ``view_rate_hz`` of each node): the 2 kHz topics and the
+100 Hz /boom/controller/status and /platform/motion, which the view would otherwise read at
+twice the rate it logs."""
 
 
 def view_topics(sources: str, decimated: bool) -> dict[str, str]:
     """Topic to subscribe -> the graph topic it stands for, for a ``sources`` set.
 
-    With ``decimated`` the control-rate topics are read from their ``/view`` copies, so the
-    view reads no 2 kHz topic; without (a replayed bag: its topics only) they are read as
-    they are.
+    With ``decimated`` every topic is read from its ``/view`` copy, so the view reads no
+    2 kHz topic and nothing faster than it logs; without (a replayed bag: its topics only) the
+    topics are read as they are.
     """
     return {(t + VIEW_SUFFIX if decimated and t in VIEWED else t): t for t in SOURCES[sources]}
 

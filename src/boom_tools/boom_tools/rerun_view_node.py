@@ -2,17 +2,17 @@
 
 Nothing of the view runs on the executor that runs the control chain. The node subscribes the
 graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES; with ``decimated``, the
-default, the 50 Hz ``<topic>/view`` copies of the 2 kHz topics that the nodes publish,
-boom_sensors.ros_view, so that no control-rate topic gets a reader) on a helper node that no
-executor spins, as raw (serialized) messages with keep-last-1 history: the DDS layer keeps
-only the newest sample of each topic and no Python callback runs per message. A polling
-thread takes those newest samples ``rate_hz`` times per second (wall time), reads the stamp of
-the trigger topic (/sim/truth, or /boom/roll without it) from its CDR bytes and, when the
-stamp is new and due (at most ``rate_hz`` per second of stamp time as well,
-boom_sensors.decimation.GridDecimator) and no other control-rate topic is still behind it
-(for at most COHERENCE_POLLS polls; the rule is boom_tools.live_view.SampleGate), offers the
-set to the logging thread through a bounded queue
-(a full queue drops and counts, never blocks). The logging thread deserializes, batches and
+default, the 50 Hz ``<topic>/view`` copies that the nodes publish, boom_sensors.ros_view, so
+that no control-rate topic gets a reader and nothing comes faster than the view logs) on a
+helper node that no executor spins, as raw (serialized) messages with keep-last-1 history:
+the DDS layer keeps only the newest sample of each topic and no Python callback runs per
+message. A polling thread takes those newest samples ``2 x rate_hz`` times per second (wall
+time), reads the stamp of the trigger topic (/sim/truth, or /boom/roll without it) from its
+CDR bytes and, when the stamp is new and due (at most ``rate_hz`` per second of stamp time as
+well, boom_sensors.decimation.GridDecimator) and no other control-rate topic is still behind
+it (for at most COHERENCE_POLLS polls; the rule is boom_tools.live_view.SampleGate), offers
+the set to the logging thread through a bounded queue (a full queue drops and counts, never
+blocks). The logging thread deserializes, batches and
 logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
 
@@ -51,8 +51,8 @@ from boom_sensors.decimation import period_ns_of
 from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
 
 from .live_view import (
+    CONTROL_RATE,
     SCHEMA,
-    VIEWED,
     BackgroundLogger,
     LiveSample,
     SampleGate,
@@ -207,7 +207,7 @@ class RerunViewNode(Node):
             return False
         stamp = stamp_ns(trig)
         others = [stamp_ns(raw) for t, raw in self._latest.items()
-                  if t in VIEWED and t != self.trigger] if self.gate.coherent else []
+                  if t in CONTROL_RATE and t != self.trigger] if self.gate.coherent else []
         if not self.gate.offer(stamp, others):
             return False
         return self.logger.offer((stamp, dict(self._latest)))
