@@ -17,7 +17,7 @@ rerun_view:
     # sprayer: no /sim/truth).
     sources: "all"  # one of all, truth, measured, read-only
     # read the decimated <topic>/view copies that the nodes publish (view_rate_hz, 50 Hz) instead of
-    # the 2 kHz topics, so that the view puts no reader on a control-rate topic; false for a
+    # the graph's topics, so that the view puts no reader on a topic of the graph; false for a
     # replayed bag (the replay publishes the recorded topics only).
     decimated: true  # read-only
     # write the recording to this .rrd file ('' = no file; relative paths from the working

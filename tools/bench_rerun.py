@@ -48,9 +48,16 @@ with the chance of that many with no effect at all (one in three per repeat).
 ``--load DUTY`` (with ``--control``): each repeat also runs without the view but with a process
 that spins DUTY of each period of ``--load-hz`` (100 Hz unless given) on the view's CPUs: what
 a load of the view's size there costs the loop whatever it does, against what the view costs.
-``--load-hz 800`` gives the stand-in about as many wake-ups per second as the view has (the
+``--load-hz 800`` gives the stand-in a few more wake-ups per second than the 50 Hz view has (the
 view's and the stand-in's wake-ups per second are printed: their threads' voluntary context
 switches, /proc).
+
+    .venv/bin/python tools/bench_rerun.py --view process --control --slow-hz 5 [--rate-hz 5] ...
+
+``--slow-hz HZ``: each repeat also runs the view with every /view copy it reads at that rate
+(the nodes' ``view_rate_hz``) and logging at it: what the view costs when it is sent fewer
+messages. With ``--rate-hz`` equal to it, the other view case logs as little but is sent the
+50 Hz copies: the difference is the messages alone.
 """
 
 from __future__ import annotations
@@ -144,7 +151,7 @@ while True:
 
 def _start_load(duty: float, cpus: str, rate_hz: float = 100.0) -> subprocess.Popen[bytes]:
     """A process that spins ``duty`` of each 1/``rate_hz`` and sleeps the rest (on ``cpus``):
-    the view's CPU use, at its poll rate (100 Hz) or at about its wake-up rate (800 Hz),
+    the view's CPU use, at its poll rate (100 Hz) or at a little above its wake-up rate (800 Hz),
     without DDS, rerun or the view."""
     period_s = 1.0 / rate_hz
     return subprocess.Popen((["taskset", "-c", cpus] if cpus else []) +
@@ -197,9 +204,9 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     every graph publisher it reads (rerun's ~3 s import is over by then). The view's CPU is
     its process's user + system time over the run (/proc), its counters come from the line it
     logs when it closes (SIGINT after the run). ``load_pid``: a stand-in load process whose
-    wake-ups over the run are counted as the view's are. ``slow_hz``: every topic the view
-    reads comes at this rate (the nodes' view_rate_hz, the status and platform every
-    1/(slow_hz · period) periods) and the view logs at it.
+    wake-ups over the run are counted as the view's are. ``slow_hz``: every /view copy the
+    view reads comes at this rate (the nodes' view_rate_hz; the topics themselves keep their
+    rates) and the view logs at it.
     """
     dom = next(_dom)
     over: dict[str, dict[str, Any]] = {
@@ -208,11 +215,8 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
         "plant_sim": {"scenario": TC1, "mode": "realtime", "duration_s": duration_s,
                       "control_period_s": period_s}}
     if slow_hz is not None:
-        every = max(1, round(1.0 / (slow_hz * period_s)))
-        for node in ("roll_estimator", "setpoint", "valve_driver", "plant_sim"):
+        for node in ("roll_estimator", "setpoint", "controller", "valve_driver", "plant_sim"):
             over.setdefault(node, {})["view_rate_hz"] = slow_hz
-        over["controller"]["status_every"] = every
-        over["plant_sim"]["platform_every"] = every
         rate_hz = slow_hz
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
     view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated, view_cpus)
@@ -454,8 +458,8 @@ def main_process(args: argparse.Namespace) -> None:
         return  # --repeats 0: the publication cost only
     cases = _cases(args.reads, args.control, args.load > 0, args.slow_hz > 0)
     if args.slow_hz:
-        print(f"{SLOW}: every topic the view reads at {args.slow_hz:g} Hz (also the status and "
-              f"platform topics, for all their readers) and the view logging at it", flush=True)
+        print(f"{SLOW}: every /view copy the view reads at {args.slow_hz:g} Hz (the nodes' "
+              f"view_rate_hz) and the view logging at it", flush=True)
     for label, decimated in cases[1:]:
         if decimated is not None and label != SLOW:
             print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
@@ -595,11 +599,12 @@ def main() -> None:
                          "the loop, apart from what the view does")
     ap.add_argument("--load-hz", type=float, default=100.0, metavar="HZ",
                     help="--load: the stand-in's wake-ups per second, each followed by its "
-                         "spin (100: the view's poll rate; about 800: all the view's wake-ups)")
+                         "spin (100: the view's poll rate; 800: a little more than all the "
+                         "50 Hz view's wake-ups)")
     ap.add_argument("--slow-hz", type=float, default=0.0, metavar="HZ",
-                    help="--view process: each repeat also runs the view with every topic it "
-                         "reads at this rate (the nodes' view_rate_hz, the status and platform "
-                         "topics) and logging at it: does the view's cost follow its messages?")
+                    help="--view process: each repeat also runs the view with every /view "
+                         "copy it reads at this rate (the nodes' view_rate_hz) and logging at "
+                         "it: does the view's cost follow its messages?")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "

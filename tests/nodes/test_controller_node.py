@@ -40,7 +40,8 @@ from domains import domain_ids
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 DT_NS = 500_000
-_domains = domain_ids(30, 15)
+# two slices: the first is full (tests/domains.py)
+_domains = itertools.chain(itertools.islice(domain_ids(30, 15), 15), domain_ids(103, 4))
 
 
 def stamp(ns: int) -> Time:
@@ -345,6 +346,36 @@ def test_bad_setpoint_is_rejected_counted_and_nulls_the_valve(bad: dict[str, Any
         assert cmd is not None and not cmd.enabled and cmd.voltage_v == 0.0
         assert b.controller.counters.total() == 1
         assert b.controller.hold.holding
+    finally:
+        b.close()
+
+
+def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None:
+    """The live view's /boom/controller/status/view carries the first status of each 20 ms of
+    stamp time (boom_sensors.ros_view, 50 Hz); a hold that starts inside an interval already
+    sent goes onto it as well (force_view), so the view shows the hold when it happens."""
+    from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+    b = Bench(with_setpoint=False)
+    copies: list[ControllerStatus] = []
+    # best effort as the copy, but a deep queue: no copy may be overwritten before the take
+    qos = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                     history=QoSHistoryPolicy.KEEP_LAST, depth=50)
+    b.io.create_subscription(ControllerStatus, "/boom/controller/status/view", copies.append,
+                             qos)
+    try:
+        assert b.spin_until(lambda: b.controller.pub_status.view.get_subscription_count() == 1)
+        hold_ns = 50 * DT_NS  # 25 ms: the interval 20-40 ms had its copy at about 20 ms
+        for k in range(1, 51):
+            sp = CylinderSetpoint(valid=k * DT_NS < hold_ns)
+            sp.header.frame_id = "boom_cylinder"
+            b.period(k * DT_NS, setpoint=sp)
+        assert b.controller.hold.holding
+        assert b.spin_until(lambda: any(c.holding for c in copies))
+        first = next(c for c in copies if c.holding)
+        assert _ns(first.header.stamp) == hold_ns
+        before = [_ns(c.header.stamp) for c in copies if not c.holding]
+        assert any(20_000_000 <= t < hold_ns for t in before), before  # that interval was sent
     finally:
         b.close()
 

@@ -306,6 +306,47 @@ def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
         pytest.approx([0.001, 0.002, 0.003]))
 
 
+def test_a_slower_platform_copy_holds_no_sample_back(ctx: Context, tmp_path: Path) -> None:
+    """Only the 2 kHz topics are waited for (live_view.CONTROL_RATE): /platform/motion comes
+    every platform_every periods, and at 25 Hz its newest copy lies in an earlier interval of
+    the 50 Hz grid every second sample; the sample goes out at once with that copy."""
+    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
+        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
+        parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "p.rrd")),
+                             Parameter("sources", value="truth")])
+    pub = rclpy.create_node("fake_graph", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    try:
+        p_truth = pub.create_publisher(PlantTruth, "/sim/truth/view", 10)
+        p_pm = pub.create_publisher(PlatformMotion, "/platform/motion/view", 10)
+        ex.add_node(pub)
+        for _ in range(500):
+            if min(p.get_subscription_count() for p in (p_truth, p_pm)) == 1:
+                break
+            ex.spin_once(timeout_sec=0.01)
+        pm = PlatformMotion(roll_rad=0.01)
+        pm.header.stamp = time_msg(0.0)
+        p_pm.publish(pm)
+        for i, t_s in enumerate((0.0, 0.02)):
+            tr = PlantTruth(stroke_m=0.001 * (i + 1))
+            tr.header.stamp = time_msg(t_s)
+            p_truth.publish(tr)
+            got = False
+            for _ in range(500):  # bounded: until both messages were taken
+                got = view.poll_once() or got
+                if (_latest_ns(view, "/sim/truth") == round(t_s * 1e9)
+                        and "/platform/motion" in view._latest):
+                    break
+            assert got, f"the sample at {t_s} s was held back"
+        assert view.waits == 0
+        counters = view.close()
+    finally:
+        ex.shutdown()
+        view.destroy_node()
+        pub.destroy_node()
+    assert counters["offered"] == 2 and counters["logged"] == 2
+
+
 def test_config_file_holds_the_schema_defaults() -> None:
     text = (ROOT / "config" / "rerun_view.yaml").read_text()
     assert "rate_hz: 50.0  # [Hz], in [0.01, 1000]" in text

@@ -1,4 +1,4 @@
-"""Control-rate publishers with a decimated copy on ``<topic>/view`` for the live view.
+"""Publishers with a decimated copy on ``<topic>/view`` for the live view.
 
 The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
 reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
@@ -42,7 +42,7 @@ class ViewedPublisher:
     Args:
         node: The rclpy node that publishes.
         msg_type: Message type (with a std_msgs/Header ``header``).
-        topic: The control-rate topic.
+        topic: The topic (2 kHz, or the 100 Hz status and platform motion).
         qos: Its QoS (the copy uses VIEW_QOS).
         view_rate_hz: Rate of the copy, Hz; 0 = none.
         intra: The topic on the in-process bus (boom_sensors.ros_intra) for the chain's
@@ -87,6 +87,6 @@ class ViewedPublisher:
             self.publish_view(msg)
 
     def get_subscription_count(self) -> int:
-        """Subscriptions of the control-rate topic."""
+        """Subscriptions of the topic itself."""
         count: int = self.full.get_subscription_count()
         return count

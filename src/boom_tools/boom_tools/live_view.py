@@ -72,7 +72,8 @@ def view_topics(sources: str, decimated: bool) -> dict[str, str]:
     """Topic to subscribe -> the graph topic it stands for, for a ``sources`` set.
 
     With ``decimated`` every topic is read from its ``/view`` copy, so the view reads no
-    2 kHz topic and nothing faster than it logs; without (a replayed bag: its topics only) the
+    2 kHz topic and, at the default rates (its ``rate_hz`` and the nodes' ``view_rate_hz``
+    both 50 Hz), nothing faster than it logs; without (a replayed bag: its topics only) the
     topics are read as they are.
     """
     return {(t + VIEW_SUFFIX if decimated and t in VIEWED else t): t for t in SOURCES[sources]}
@@ -117,8 +118,8 @@ SCHEMA = Schema(
               "status, platform) or measured (a sprayer: no /sim/truth)",
               choices=tuple(SOURCES), read_only=True),
         Param("decimated", True, "read the decimated <topic>/view copies that the nodes "
-              "publish (view_rate_hz, 50 Hz) instead of the 2 kHz topics, so that the view "
-              "puts no reader on a control-rate topic; false for a replayed bag (the replay "
+              "publish (view_rate_hz, 50 Hz) instead of the graph's topics, so that the view "
+              "puts no reader on a topic of the graph; false for a replayed bag (the replay "
               "publishes the recorded topics only)", read_only=True),
         Param("rrd_path", "rerun_view.rrd", "write the recording to this .rrd file ('' = no "
               "file; relative paths from the working directory); the layout goes next to it "
