@@ -4,7 +4,7 @@ the node decimates and hands off without blocking, bad parameters stop it with o
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -247,6 +247,28 @@ def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path,
         pytest.approx([1e-3 * 20 * i for i in range(20)]))
 
 
+def _polled_view(ctx: Context, rrd: Path, **params: Any) -> RerunViewNode:
+    """The view with config/rerun_view.yaml plus ``params``, polled by hand (no thread)."""
+    return RerunViewNode(context=ctx, start_polling=False, cli_args=[
+        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
+        parameter_overrides=[Parameter("rrd_path", value=str(rrd)),
+                             *(Parameter(k, value=v) for k, v in params.items())])
+
+
+def _fake_graph(ctx: Context, topics: Sequence[tuple[str, Any]]) -> tuple[Any, Any, list[Any]]:
+    """A node publishing ``topics`` (name, type) on its executor; returns once each publisher
+    has one reader (the view's; bounded)."""
+    node = rclpy.create_node("fake_graph", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    pubs = [node.create_publisher(t, name, 10) for name, t in topics]
+    ex.add_node(node)
+    for _ in range(500):
+        if min(p.get_subscription_count() for p in pubs) == 1:
+            break
+        ex.spin_once(timeout_sec=0.01)
+    return node, ex, pubs
+
+
 def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
                                                              tmp_path: Path) -> None:
     """Real time: /sim/truth/view goes out in the plant's tick, the chain's copies of the same
@@ -254,20 +276,10 @@ def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
     instead of logging truth of one interval with the setpoint of the one before."""
     from boom_tools.live_view import COHERENCE_POLLS
 
-    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
-        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
-        parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "c.rrd"))])
-    pub = rclpy.create_node("fake_graph", context=ctx)
-    ex = EventsExecutor(context=ctx)
+    view = _polled_view(ctx, tmp_path / "c.rrd")
+    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, [("/sim/truth/view", PlantTruth), (
+        "/boom/cylinder/setpoint/view", CylinderSetpoint)])
     try:
-        p_truth = pub.create_publisher(PlantTruth, "/sim/truth/view", 10)
-        p_sp = pub.create_publisher(CylinderSetpoint, "/boom/cylinder/setpoint/view", 10)
-        ex.add_node(pub)
-        for _ in range(500):
-            if min(p.get_subscription_count() for p in (p_truth, p_sp)) == 1:
-                break
-            ex.spin_once(timeout_sec=0.01)
-
         def send(pub_: Any, msg: Any, t_s: float) -> None:
             msg.header.stamp = time_msg(t_s)
             pub_.publish(msg)
@@ -310,20 +322,10 @@ def test_a_slower_platform_copy_holds_no_sample_back(ctx: Context, tmp_path: Pat
     """Only the 2 kHz topics are waited for (live_view.CONTROL_RATE): /platform/motion comes
     every platform_every periods, and at 25 Hz its newest copy lies in an earlier interval of
     the 50 Hz grid every second sample; the sample goes out at once with that copy."""
-    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
-        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
-        parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "p.rrd")),
-                             Parameter("sources", value="truth")])
-    pub = rclpy.create_node("fake_graph", context=ctx)
-    ex = EventsExecutor(context=ctx)
+    view = _polled_view(ctx, tmp_path / "p.rrd", sources="truth")
+    pub, ex, (p_truth, p_pm) = _fake_graph(ctx, [("/sim/truth/view", PlantTruth), (
+        "/platform/motion/view", PlatformMotion)])
     try:
-        p_truth = pub.create_publisher(PlantTruth, "/sim/truth/view", 10)
-        p_pm = pub.create_publisher(PlatformMotion, "/platform/motion/view", 10)
-        ex.add_node(pub)
-        for _ in range(500):
-            if min(p.get_subscription_count() for p in (p_truth, p_pm)) == 1:
-                break
-            ex.spin_once(timeout_sec=0.01)
         pm = PlatformMotion(roll_rad=0.01)
         pm.header.stamp = time_msg(0.0)
         p_pm.publish(pm)

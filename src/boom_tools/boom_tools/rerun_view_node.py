@@ -6,13 +6,13 @@ default, the 50 Hz ``<topic>/view`` copies that the nodes publish, boom_sensors.
 that no topic of the graph gets a reader and, at the default rates, nothing comes faster than
 the view logs) on a helper node that no executor spins, as raw (serialized) messages with
 keep-last-1 history: the DDS layer keeps only the newest sample of each topic and no Python
-callback runs per message. A polling thread takes those newest samples ``2 x rate_hz`` times per second (wall
-time), reads the stamp of the trigger topic (/sim/truth, or /boom/roll without it) from its
-CDR bytes and, when the stamp is new and due (at most ``rate_hz`` per second of stamp time as
-well, boom_sensors.decimation.GridDecimator) and no other control-rate topic is still behind
-it (for at most COHERENCE_POLLS polls; the rule is boom_tools.live_view.SampleGate), offers
-the set to the logging thread through a bounded queue (a full queue drops and counts, never
-blocks). The logging thread deserializes, batches and
+callback runs per message. A polling thread takes those newest samples ``2 x rate_hz`` times
+per second (wall time), reads the stamp of the trigger topic (/sim/truth, or /boom/roll
+without it) from its CDR bytes and, when the stamp is new and due (at most ``rate_hz`` per
+second of stamp time as well, boom_sensors.decimation.GridDecimator) and no other
+control-rate topic is still behind it (for at most COHERENCE_POLLS polls; the rule is
+boom_tools.live_view.SampleGate), offers the set to the logging thread through a bounded
+queue (a full queue drops and counts, never blocks). The logging thread deserializes, batches and
 logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
 
