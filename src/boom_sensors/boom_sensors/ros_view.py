@@ -3,16 +3,16 @@
 The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
 reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
 and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
-publishes a topic the view shows also publishes a copy of it, decimated by stamp
-time (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to
-``view_rate_hz``, on ``<topic>/view`` with the same type (the 100 Hz controller status and
-platform motion too: the view logs at 50 Hz, and each message it reads costs the graph's
-side of the link as well). The copy is sent only while
-something subscribes to it; that check runs at the decimated rate. A graph without a view pays
-the stamp read and the grid test per message: 0.5 µs per publication measured (0.87 against
-0.39 µs for a bare publish call on a stand-in publisher, timeit), 5 to 6 publications per
-period. A state change that must reach the view although its stamp lies in an interval
-already sent (the valve driver's last 0 V on stop or disable) is forced.
+publishes a topic the view shows also publishes a copy of it, decimated by stamp time
+(boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to ``view_rate_hz``,
+on ``<topic>/view`` with the same type (the 100 Hz controller status and platform motion too:
+the view logs at 50 Hz, and each message it reads costs the graph's side of the link as
+well). The copy is sent only while something subscribes to it; that check runs at the
+decimated rate. A graph without a view pays the stamp read and the grid test per message:
+0.5 µs per publication measured (0.87 against 0.39 µs for a bare publish call on a stand-in
+publisher, timeit), 5 to 6 publications per period. A state change that must reach the view
+although its stamp lies in an interval already sent (the valve driver's last 0 V on stop or
+disable, the controller's hold or re-engage) is forced.
 """
 
 from __future__ import annotations
