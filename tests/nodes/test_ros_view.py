@@ -88,6 +88,28 @@ def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
     assert pub.view_sent == 102
 
 
+def test_a_costly_message_is_built_only_for_a_reader_or_a_due_copy() -> None:
+    """wanted/send (the 100 Hz status and platform motion): nothing to build while nobody
+    reads the topic and no copy is due; the copy's grid and forcing as for publish."""
+    node = FakeNode()
+    pub = ViewedPublisher(node, RollEstimate, "/platform/motion", PUBLISH_QOS, 50.0,
+                          intra=False)
+    full, view = node.pubs["/platform/motion"][0], node.pubs["/platform/motion/view"][0]
+    assert pub.wanted(0) == (False, False)  # nobody: the node builds nothing
+    full.readers = 1
+    assert pub.wanted(10_000_000) == (True, False)
+    pub.send(_msg(10_000_000), True, False)
+    assert len(full.sent) == 1 and view.sent == []
+    view.readers = 1
+    assert pub.wanted(20_000_000) == (True, True)  # the first of its 20 ms interval
+    pub.send(_msg(20_000_000), True, True)
+    assert pub.wanted(30_000_000) == (True, False)  # that interval was sent
+    assert pub.wanted(30_000_000, force_view=True) == (True, True)  # a hold: forced
+    full.readers = 0
+    assert pub.wanted(40_000_000) == (False, True)  # only the view: built for the copy
+    assert len(full.sent) == 2 and pub.view_sent == 1
+
+
 NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {
     "roll_estimator": ("boom_sensors.roll_estimator_node", "RollEstimatorNode", {}, ("_pub",)),
     "setpoint": ("boom_arc_controller.setpoint_node", "SetpointNode", {}, ("pub",)),

@@ -388,7 +388,15 @@ class ControllerNode(Node):
             self._diagnostics(stamp)
 
     def _status(self, stamp: Any, force_view: bool = False) -> None:
-        """Publish the status; ``force_view``: a hold or re-engage, also on the view's copy."""
+        """Publish the status; ``force_view``: a hold or re-engage, also on the view's copy.
+
+        Built only when someone listens: with the plant's platform motion, which does the
+        same, about 5 us a period saved when nobody does (lockstep A/B, docs/GRAPH.md).
+        """
+        full, view = self.pub_status.wanted(stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                            force_view)
+        if not (full or view):
+            return
         st = self.supervisor.status()
         h = self.hold
         msg = ControllerStatus()
@@ -402,7 +410,7 @@ class ControllerNode(Node):
         msg.control_v = float(self.stage.shadow_v)
         msg.holding = h.holding
         msg.hold_reason = h.reason
-        self.pub_status.publish(msg, force_view=force_view)
+        self.pub_status.send(msg, full, view)
 
     def _diagnostics(self, stamp: Any) -> None:
         level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {

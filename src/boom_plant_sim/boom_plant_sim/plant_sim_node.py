@@ -233,7 +233,12 @@ class PlantSimNode(Node):
         state.load_pressure_pa = m.pressure_a_meas_pa - m.pressure_b_meas_pa
         if m.state_sent:  # stop_state: the cylinder state stops
             self.pub_state.publish(state)
-        if m.k % self.values["platform_every"] == 0:
+        # only when someone listens, as /sim/truth: building it (five platform signals sampled)
+        # and the controller's status at 100 Hz cost the loop about 5 us a period together
+        # (lockstep A/B, docs/GRAPH.md)
+        full, view = (self.pub_platform.wanted(self._stamp_ns)
+                      if m.k % self.values["platform_every"] == 0 else (False, False))
+        if full or view:
             pm = PlatformMotion()
             pm.header.stamp = stamp
             pm.header.frame_id = "platform"
@@ -245,7 +250,7 @@ class PlantSimNode(Node):
             pm.surge_m = float(plat.surge.sample(tt)[0][0])
             pm.sway_m = float(plat.sway.sample(tt)[0][0])
             pm.heave_m = float(plat.heave.sample(tt)[0][0])
-            self.pub_platform.publish(pm)
+            self.pub_platform.send(pm, full, view)
         self._wait.sent(time.perf_counter())
 
     def _republish(self) -> None:

@@ -74,6 +74,10 @@ class ViewedPublisher:
         self.view.publish(msg)
         self.view_sent += 1
 
+    def _view_wanted(self, stamp_ns: int, force_view: bool) -> bool:
+        return self.view_due(stamp_ns) or bool(
+            force_view and self._grid.period_ns and self.view.get_subscription_count() > 0)
+
     def publish(self, msg: Any, force_view: bool = False) -> None:
         """Publish ``msg`` on the topic, and on the view topic when it is due.
 
@@ -81,9 +85,22 @@ class ViewedPublisher:
         must show; still only while subscribed).
         """
         self.full.publish(msg)
-        due = self.view_due(stamp_ns(msg))
-        if due or (force_view and self._grid.period_ns
-                   and self.view.get_subscription_count() > 0):
+        if self._view_wanted(stamp_ns(msg), force_view):
+            self.publish_view(msg)
+
+    def wanted(self, stamp_ns: int, force_view: bool = False) -> tuple[bool, bool]:
+        """For a message not built yet: (the topic has a reader, the copy goes out).
+
+        A node whose message costs to build (the 100 Hz status and platform motion) builds
+        it only when either is true, then calls `send`; ``force_view`` as for `publish`.
+        """
+        return self.full.get_subscription_count() > 0, self._view_wanted(stamp_ns, force_view)
+
+    def send(self, msg: Any, full: bool, view: bool) -> None:
+        """Publish ``msg`` where `wanted` said."""
+        if full:
+            self.full.publish(msg)
+        if view:
             self.publish_view(msg)
 
     def get_subscription_count(self) -> int:
