@@ -45,7 +45,7 @@ from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher
 from boom_sensors.schema import Param, Schema
-from boom_sensors.stamp_pairing import StampPairer, stamp_ns
+from boom_sensors.stamp_pairing import StampPairer, stamp_ns, time_ns
 
 from .controller_stage import VALVE_NOT_APPLIED, Command, ControllerStage
 from .controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
@@ -393,8 +393,7 @@ class ControllerNode(Node):
         Built only when someone listens: with the plant's platform motion, which does the
         same, about 5 us a period saved when nobody does (lockstep A/B, docs/GRAPH.md).
         """
-        full, view = self.pub_status.wanted(stamp.sec * 1_000_000_000 + stamp.nanosec,
-                                            force_view)
+        full, view = self.pub_status.wanted(time_ns(stamp), force_view)
         if not (full or view):
             return
         st = self.supervisor.status()

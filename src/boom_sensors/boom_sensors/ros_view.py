@@ -84,9 +84,7 @@ class ViewedPublisher:
         ``force_view``: also when its interval was sent already (a state change the view
         must show; still only while subscribed).
         """
-        self.full.publish(msg)
-        if self._view_wanted(stamp_ns(msg), force_view):
-            self.publish_view(msg)
+        self.send(msg, True, self._view_wanted(stamp_ns(msg), force_view))
 
     def wanted(self, stamp_ns: int, force_view: bool = False) -> tuple[bool, bool]:
         """For a message not built yet: (the topic has a reader, the copy goes out).

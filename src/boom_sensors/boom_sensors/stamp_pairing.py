@@ -16,13 +16,17 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["LiveSlotPairer", "StampPairer", "stamp_ns"]
+__all__ = ["LiveSlotPairer", "StampPairer", "stamp_ns", "time_ns"]
+
+
+def time_ns(t: Any) -> int:
+    """A builtin_interfaces/Time in nanoseconds."""
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
 def stamp_ns(msg: Any) -> int:
     """header.stamp of a message in nanoseconds."""
-    st = msg.header.stamp
-    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+    return time_ns(msg.header.stamp)
 
 
 class StampPairer:

@@ -36,7 +36,6 @@ __all__ = [
     "SCHEMA",
     "SERIES_PATHS",
     "SOURCES",
-    "VIEWED",
     "BackgroundLogger",
     "LiveSample",
     "SampleGate",
@@ -61,22 +60,18 @@ CONTROL_RATE = frozenset(("/sim/truth", "/boom/roll", "/boom/cylinder/state",
 /boom/controller/status and /platform/motion: their rates (status_every, platform_every) may
 be below the view's, and a sample would then wait on every poll."""
 
-VIEWED = frozenset(SOURCES["all"])
-"""The topics whose publishers also send a decimated copy on ``<topic>/view``
-(boom_sensors.ros_view, parameter ``view_rate_hz`` of each node): the 2 kHz topics and the
-100 Hz /boom/controller/status and /platform/motion, which the view would otherwise read at
-twice the rate it logs."""
-
-
 def view_topics(sources: str, decimated: bool) -> dict[str, str]:
     """Topic to subscribe -> the graph topic it stands for, for a ``sources`` set.
 
+    The publisher of every topic of ``SOURCES`` also sends a decimated copy on
+    ``<topic>/view`` (boom_sensors.ros_view, ``view_rate_hz`` of each node; the 100 Hz status
+    and platform motion too, which the view would otherwise read at twice the rate it logs).
     With ``decimated`` every topic is read from its ``/view`` copy, so the view reads no
     2 kHz topic and, at the default rates (its ``rate_hz`` and the nodes' ``view_rate_hz``
     both 50 Hz), nothing faster than it logs; without (a replayed bag: its topics only) the
     topics are read as they are.
     """
-    return {(t + VIEW_SUFFIX if decimated and t in VIEWED else t): t for t in SOURCES[sources]}
+    return {(t + VIEW_SUFFIX if decimated else t): t for t in SOURCES[sources]}
 
 SERIES_PATHS: dict[str, str] = {
     "roll_to_target_rad": "series/roll/to_target_rad",
