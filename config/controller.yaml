@@ -11,8 +11,8 @@ controller:
     # publish /boom/controller/status every N periods.
     status_every: 20  # in [1, 100000]
     # rate of the decimated copy of /boom/controller/status on <topic>/view, for the live view
-    # (first message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
-    # docs/LIVE_VIEW.md).
+    # (first message in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time;
+    # sent only while subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # PI proportional gain (paper: 1500).
     pi.kp_v_m: 1500.0  # [V/m], in [0, 1000000]

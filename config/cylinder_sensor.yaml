@@ -30,8 +30,8 @@ cylinder_sensor:
     # Publish a DiagnosticStatus every N polls.
     diagnostics_every_polls: 2000  # in [1, 1000000000]
     # rate of the decimated copy of the cylinder state on <topic>/view, for the live view (first
-    # message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
-    # docs/LIVE_VIEW.md).
+    # message in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time; sent
+    # only while subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # the sensor's readings are stamped with the computer's clock (a driver of real hardware;
     # plant_sim stands in for it in simulation).

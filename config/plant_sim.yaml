@@ -26,8 +26,8 @@ plant_sim:
     # and at every lost period and at the end.
     diagnostics_every_periods: 2000  # in [1, 1000000000]
     # rate of the decimated copy of /sim/truth, /boom/cylinder/state and /platform/motion on
-    # <topic>/view, for the live view (first message in each 1/rate interval of stamp time; sent
-    # only while subscribed; 0 = none; docs/LIVE_VIEW.md).
+    # <topic>/view, for the live view (first message in each 1/rate interval of stamp time, sent in
+    # batches of 0.2 s of stamp time; sent only while subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # write the run's metrics.json here when the run ends ('' = don't).
     metrics_out: ""  # read-only

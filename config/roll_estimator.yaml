@@ -15,8 +15,8 @@ roll_estimator:
     # Roll estimate output (boom_msgs/RollEstimate).
     output_topic: "/boom/roll"  # read-only
     # rate of the decimated copy of the roll estimate on <topic>/view, for the live view (first
-    # message in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
-    # docs/LIVE_VIEW.md).
+    # message in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time; sent
+    # only while subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # Publish the DiagnosticStatus reports every N periods (and on every change).
     diagnostics_every_pairs: 2000  # in [1, 1000000000]

@@ -33,8 +33,8 @@ setpoint:
     # publish /diagnostics every N periods (and at every hold or re-engage).
     diagnostics_every_periods: 2000  # in [1, 1000000000]
     # rate of the decimated copy of the setpoint on <topic>/view, for the live view (first message
-    # in each 1/rate interval of stamp time; sent only while subscribed; 0 = none;
-    # docs/LIVE_VIEW.md).
+    # in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time; sent only while
+    # subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
     # follow the simulated clock published by plant_sim on /clock (set false on the sprayer).
     use_sim_time: true

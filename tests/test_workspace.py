@@ -100,6 +100,12 @@ MESSAGES: dict[str, dict[str, str]] = {
         "sway_m": "double",
         "heave_m": "double",
     },
+    "ViewBatch": {
+        "header": "std_msgs/Header",
+        "msg_type": "string",
+        "sizes": "sequence<uint32>",
+        "data": "sequence<uint8>",
+    },
 }
 
 

@@ -29,7 +29,8 @@ that publication cost only.
     .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats N] [--period-s T]
 
 ``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
-``<topic>/view`` copies, also of the status and platform topics), ``full-rate`` (``decimated:
+``<topic>/view`` copies, also of the status and platform topics, in batches of 0.2 s of stamp
+time: 35 messages a second), ``full-rate`` (``decimated:
 false``: the 2 kHz topics themselves and the 100 Hz status and platform, the design before the
 copies) or ``both`` (each repeat
 runs without the view, with it on the copies and with it on the 2 kHz topics, the order
@@ -408,7 +409,8 @@ def _what_it_reads(sources: str, decimated: bool) -> str:
 
     topics = view_topics(sources, decimated)
     if decimated:
-        return f"{', '.join(sorted(topics))} (the nodes' 50 Hz copies)"
+        return (f"{', '.join(sorted(topics))} (the nodes' 50 Hz copies, in batches of 0.2 s: "
+                f"{5 * len(topics)} messages a second)")
     fast = sorted(w for w, t in topics.items() if t in CONTROL_RATE)
     slow = sorted(w for w, t in topics.items() if t not in CONTROL_RATE)
     return f"{', '.join(fast)} (2 kHz) and {', '.join(slow)} (100 Hz)"

@@ -18,6 +18,7 @@ set(msg_files
   "msg/PlatformMotion.msg"
   "msg/RollEstimate.msg"
   "msg/ValveCommand.msg"
+  "msg/ViewBatch.msg"
 )
 
 rosidl_generate_interfaces(${PROJECT_NAME}

@@ -352,17 +352,25 @@ def test_bad_setpoint_is_rejected_counted_and_nulls_the_valve(bad: dict[str, Any
 
 def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None:
     """The live view's /boom/controller/status/view carries the first status of each 20 ms of
-    stamp time (boom_sensors.ros_view, 50 Hz); a hold that starts inside an interval already
-    sent goes onto it as well (force_view), so the view shows the hold when it happens."""
+    stamp time (boom_sensors.ros_view, 50 Hz, in batches of 0.2 s); a hold that starts inside
+    an interval already sent goes onto it as well and its batch at once (force_view), so the
+    view shows the hold when it happens, not at the block's end (0.2 s)."""
     from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+
+    from boom_msgs.msg import ViewBatch
+    from boom_sensors.decimation import split_batch
 
     b = Bench(with_setpoint=False)
     copies: list[ControllerStatus] = []
     # best effort as the copy, but a deep queue: no copy may be overwritten before the take
     qos = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
                      history=QoSHistoryPolicy.KEEP_LAST, depth=50)
-    b.io.create_subscription(ControllerStatus, "/boom/controller/status/view", copies.append,
-                             qos)
+    def unbatch(batch: ViewBatch) -> None:
+        copies.extend(deserialize_message(raw, ControllerStatus)
+                      for raw in split_batch(batch.sizes, batch.data.tobytes()))
+
+    b.io.create_subscription(ViewBatch, "/boom/controller/status/view", unbatch, qos)
     try:
         assert b.spin_until(lambda: b.controller.pub_status.view.get_subscription_count() == 1)
         hold_ns = 50 * DT_NS  # 25 ms: the interval 20-40 ms had its copy at about 20 ms

@@ -11,10 +11,12 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
-from boom_msgs.msg import RollEstimate
+from boom_msgs.msg import RollEstimate, ViewBatch
+from boom_sensors.decimation import split_batch
 from boom_sensors.ros_qos import PUBLISH_QOS
-from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher
+from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, flush_views
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -48,13 +50,25 @@ class FakeNode:
         return pub
 
 
+def _ns(t: Time) -> int:
+    return int(t.sec) * 10**9 + int(t.nanosec)
+
+
 def _msg(stamp_ns: int) -> RollEstimate:
     m = RollEstimate()
     m.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
     return m
 
 
-def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
+def _samples(batch: ViewBatch) -> list[int]:
+    """Stamps (ns) of a batch's samples, which must be serialized RollEstimates."""
+    assert batch.msg_type == "boom_msgs/msg/RollEstimate"
+    msgs = [deserialize_message(raw, RollEstimate)
+            for raw in split_batch(batch.sizes, batch.data.tobytes())]
+    return [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+
+
+def test_copy_goes_out_by_stamp_time_in_batches_and_only_while_subscribed() -> None:
     node = FakeNode()
     pub = ViewedPublisher(node, RollEstimate, "/boom/roll", PUBLISH_QOS, 50.0)
     full, view = node.pubs["/boom/roll"][0], node.pubs["/boom/roll/view"][0]
@@ -66,12 +80,18 @@ def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
     view.readers = 1
     for k in range(400, 4400):  # 2 s more, now subscribed: 50 Hz of stamp time
         pub.publish(_msg(k * 500_000))
-    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in view.sent]
-    assert stamps == [200_000_000 + 20_000_000 * i for i in range(100)]
-    assert pub.view_sent == 100 and len(full.sent) == 4400
-    # a state change (the valve driver's last 0 V) in an interval already sent: forced
+        if k == 755:  # 0.3775 s: the block 0.2-0.4 s is still being collected
+            assert view.sent == [] and pub._batcher.pending == 9
+    # one batch per 0.2 s block, sent with the block's last sample (its stamp on the header)
+    assert [_samples(b) for b in view.sent] == [
+        [200_000_000 * (j + 1) + 20_000_000 * i for i in range(10)] for j in range(10)]
+    assert [_ns(b.header.stamp) for b in view.sent] == [
+        200_000_000 * (j + 1) + 180_000_000 for j in range(10)]
+    assert pub.view_sent == 100 and pub.view_batches == 10 and len(full.sent) == 4400
+    # a state change (the valve driver's last 0 V) in an interval already sent: forced, and
+    # its batch goes at once
     pub.publish(_msg(4399 * 500_000), force_view=True)
-    assert pub.view_sent == 101
+    assert pub.view_sent == 101 and _samples(view.sent[-1]) == [4399 * 500_000]
     view.readers = 0
     pub.publish(_msg(4399 * 500_000), force_view=True)  # nobody listens: still nothing
     assert pub.view_sent == 101
@@ -83,9 +103,31 @@ def test_copy_goes_out_by_stamp_time_and_only_while_subscribed() -> None:
     pub.publish(_msg(4800 * 500_000), force_view=True)  # off: not even forced
     assert pub.view_sent == 101
     pub.set_view_rate(10.0)
-    pub.publish(_msg(4801 * 500_000))
-    pub.publish(_msg(4802 * 500_000))
-    assert pub.view_sent == 102
+    pub.publish(_msg(4801 * 500_000))  # 2.4005 s: due, its block (to 2.6 s) not complete
+    pub.publish(_msg(4802 * 500_000))  # same 0.1 s interval: not due
+    assert pub.view_sent == 101 and pub._batcher.pending == 1
+    flush_views(node)  # the node's end: what is pending goes out
+    assert pub.view_sent == 102 and _samples(view.sent[-1]) == [4801 * 500_000]
+    flush_views(node)  # nothing pending: nothing sent
+    assert pub.view_batches == len(view.sent) == 12
+
+
+def test_a_reader_that_left_gets_no_old_samples_when_it_comes_back() -> None:
+    node = FakeNode()
+    pub = ViewedPublisher(node, RollEstimate, "/boom/roll", PUBLISH_QOS, 50.0)
+    view = node.pubs["/boom/roll/view"][0]
+    view.readers = 1
+    for k in range(0, 200):  # 0.1 s: five samples pending in the block 0-0.2 s
+        pub.publish(_msg(k * 500_000))
+    assert pub._batcher.pending == 5
+    view.readers = 0
+    for k in range(200, 2000):  # the view went away
+        pub.publish(_msg(k * 500_000))
+    view.readers = 1
+    for k in range(2000, 2400):  # back at 1.0 s: the block 1.0-1.2 s only
+        pub.publish(_msg(k * 500_000))
+    assert [_samples(b) for b in view.sent] == [
+        [1_000_000_000 + 20_000_000 * i for i in range(10)]]
 
 
 def test_a_costly_message_is_built_only_for_a_reader_or_a_due_copy() -> None:
@@ -107,7 +149,9 @@ def test_a_costly_message_is_built_only_for_a_reader_or_a_due_copy() -> None:
     assert pub.wanted(30_000_000, force_view=True) == (True, True)  # a hold: forced
     full.readers = 0
     assert pub.wanted(40_000_000) == (False, True)  # only the view: built for the copy
-    assert len(full.sent) == 2 and pub.view_sent == 1
+    assert len(full.sent) == 2 and pub._batcher.pending == 1 and view.sent == []
+    pub.send(_msg(30_000_000), False, True, force_view=True)  # the hold: its batch at once
+    assert pub.view_sent == 2 and len(view.sent) == 1
 
 
 NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {
@@ -143,6 +187,27 @@ def test_view_rate_is_set_at_start_and_at_run_time(ctx: Context, name: str) -> N
         assert [p._grid.period_ns for p in pubs] == [100_000_000] * len(pubs)  # unchanged
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_a_node_sends_its_pending_batches_when_destroyed(
+        ctx: Context, name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each node with a view copy calls ros_view.flush_views on destroy_node, so a view that
+    outlives the graph gets the last block of the run."""
+    module, cls, overrides, _ = NODES[name]
+    mod = importlib.import_module(module)
+    flushed: list[Any] = []
+    # the sensor drivers' shared base (PolledSensorNode) does it for the cylinder sensor
+    monkeypatch.setattr(importlib.import_module(
+        "boom_sensors.height_sensor_node" if name == "cylinder_sensor" else module),
+        "flush_views", flushed.append)
+    node = getattr(mod, cls)(
+        context=ctx,
+        cli_args=["--ros-args", "--params-file", str(ROOT / "config" / f"{name}.yaml")],
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    assert flushed == []
+    node.destroy_node()
+    assert flushed[-1:] == [node]
 
 
 def test_a_remapped_topic_sends_its_copy_beside_its_own_name(ctx: Context) -> None:

@@ -15,12 +15,14 @@ import yaml
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 
-from boom_msgs.msg import CylinderSetpoint, PlantTruth, PlatformMotion
-from boom_plant_sim.plant_sim_node import time_msg
+from boom_msgs.msg import CylinderSetpoint, PlantTruth, PlatformMotion, ViewBatch
+from boom_plant_sim.plant_sim_node import stamp_of, time_msg
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import simulate
 from boom_sensors.decimation import GridDecimator, period_ns_of
+from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, batch_message, flush_views, type_name
 from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import (
     SCENE_PATHS,
@@ -32,7 +34,7 @@ from boom_tools.live_view import (
 )
 from boom_tools.report_cli import main as report_main
 from boom_tools.rerun_adapter import read_rrd
-from boom_tools.rerun_view_node import RerunViewNode, main, stamp_ns
+from boom_tools.rerun_view_node import RerunViewNode, main
 from boom_tools.traces import from_simulation, write_bag
 from domains import domain_ids
 
@@ -168,9 +170,22 @@ def ctx(monkeypatch: pytest.MonkeyPatch) -> Iterator[Context]:
 NS = 500_000  # 0.5 ms period in ns
 
 
-def _latest_ns(view: RerunViewNode, topic: str) -> int:
-    raw = view._latest.get(topic)
-    return -1 if raw is None else stamp_ns(raw)
+def _send_batch(pub: Any, msgs: Sequence[Any]) -> None:
+    """Publish ``msgs`` as one ViewBatch, the way a node's ViewedPublisher sends its copy."""
+    pub.publish(batch_message(type_name(type(msgs[0])), stamp_of(msgs[-1].header.stamp),
+                              [serialize_message(m) for m in msgs]))
+
+
+def _poll_until(view: RerunViewNode, stamps: dict[str, float]) -> int:
+    """Poll (bounded) until the newest sample of each topic is stamped as given (s); returns
+    the samples queued."""
+    got = 0
+    for _ in range(500):
+        got += view.poll_once()
+        if all(view.newest_ns(t) == round(t_s * 1e9) for t, t_s in stamps.items()):
+            return got
+    raise AssertionError(f"never arrived: {stamps}, newest "
+                         f"{ {t: view.newest_ns(t) for t in stamps} }")
 
 
 @pytest.mark.parametrize("decimated", [True, False])
@@ -178,60 +193,54 @@ def test_node_logs_decimated_samples_to_rrd(ctx: Context, tmp_path: Path,
                                             decimated: bool) -> None:
     """Polled by hand (start_polling=False): which samples are logged depends on stamps only.
 
-    decimated (the default): the view reads the /view copies of every topic, the 100 Hz
-    platform motion's too; false: the topics themselves (a replayed bag)."""
+    decimated (the default): the view reads the batched /view copies of every topic, the
+    100 Hz platform motion's too (here sent by the nodes' ViewedPublisher, at 100 Hz); false:
+    the topics themselves (a replayed bag), polled every 5th period."""
     wire = {t: w for w, t in view_topics("all", decimated).items()}
     assert (wire["/sim/truth"], wire["/platform/motion"]) == (
         ("/sim/truth/view", "/platform/motion/view") if decimated else
         ("/sim/truth", "/platform/motion"))
     rrd = tmp_path / "live.rrd"
-    view = RerunViewNode(context=ctx, start_polling=False, cli_args=[
-        "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
-        parameter_overrides=[Parameter("rrd_path", value=str(rrd)),
-                             Parameter("rate_hz", value=100.0),
-                             Parameter("decimated", value=decimated)])
+    view = _polled_view(ctx, rrd, rate_hz=100.0, decimated=decimated)
     pub = rclpy.create_node("fake_graph", context=ctx)
     ex = EventsExecutor(context=ctx)
     try:
-        p_truth = pub.create_publisher(PlantTruth, wire["/sim/truth"], 10)
-        p_sp = pub.create_publisher(CylinderSetpoint, wire["/boom/cylinder/setpoint"], 10)
-        p_pm = pub.create_publisher(PlatformMotion, wire["/platform/motion"], 10)
+        kinds = (("/sim/truth", PlantTruth), ("/boom/cylinder/setpoint", CylinderSetpoint),
+                 ("/platform/motion", PlatformMotion))
+        vp = {t: ViewedPublisher(pub, k, t, VIEW_QOS, 100.0, intra=False) for t, k in kinds}
         ex.add_node(pub)  # the view is in no executor: it polls
-        pubs = (p_truth, p_sp, p_pm)
+        pubs = [p.view if decimated else p.full for p in vp.values()]
         for _ in range(500):
             if min(p.get_subscription_count() for p in pubs) == 1:
                 break
             ex.spin_once(timeout_sec=0.01)
         assert min(p.get_subscription_count() for p in pubs) == 1
-        offered = []
-        for k in range(400):  # 0.2 s at 2 kHz; polled every 5th period; 100 Hz -> 20 samples
+        offered = 0
+        for k in range(400):  # 0.2 s at 2 kHz; 100 Hz -> 20 samples
             stamp = time_msg(k * 0.0005)
             if k % 20 == 0:
                 pm = PlatformMotion(roll_rad=1e-3 * k)
                 pm.header.stamp = stamp
-                p_pm.publish(pm)
+                vp["/platform/motion"].publish(pm)
             sp = CylinderSetpoint(position_m=1e-4 * k)
             sp.header.stamp = stamp
-            p_sp.publish(sp)
+            vp["/boom/cylinder/setpoint"].publish(sp)
             tr = PlantTruth(step=k, roll_to_target_rad=1e-5 * k, stroke_m=2e-4 * k)
             tr.header.stamp = stamp
-            p_truth.publish(tr)
-            if k % 5 == 0:
-                got = False
-                for _ in range(500):  # bounded: until this period's samples were taken
-                    got = view.poll_once() or got
-                    if all(_latest_ns(view, t) == k * NS for t in (
-                            "/sim/truth", "/boom/cylinder/setpoint")):
-                        break
-                assert _latest_ns(view, "/sim/truth") == k * NS
-                if got:
-                    offered.append(k)
+            vp["/sim/truth"].publish(tr)
+            if not decimated and k % 5 == 0:  # until this period's samples were taken
+                offered += _poll_until(view, {"/sim/truth": k * 0.0005,
+                                              "/boom/cylinder/setpoint": k * 0.0005})
+        if decimated:  # the block 0-0.2 s went out with its last samples, at 0.19 s
+            assert [p.view_batches for p in vp.values()] == [1, 1, 1]
+            offered += _poll_until(view, {"/sim/truth": 0.19, "/boom/cylinder/setpoint": 0.19,
+                                          "/platform/motion": 0.19})
         counters = view.close()
     finally:
         ex.shutdown()
         view.destroy_node()
         pub.destroy_node()
-    assert offered == list(range(0, 400, 20))
+    assert offered == 20
     assert counters == {"offered": 20, "dropped": 0, "logged": 20, "errors": 0}
     data = read_rrd(rrd)
     assert {"series/roll/to_target_rad", "series/cylinder/setpoint_m",
@@ -255,12 +264,12 @@ def _polled_view(ctx: Context, rrd: Path, **params: Any) -> RerunViewNode:
                              *(Parameter(k, value=v) for k, v in params.items())])
 
 
-def _fake_graph(ctx: Context, topics: Sequence[tuple[str, Any]]) -> tuple[Any, Any, list[Any]]:
-    """A node publishing ``topics`` (name, type) on its executor; returns once each publisher
+def _fake_graph(ctx: Context, topics: Sequence[str]) -> tuple[Any, Any, list[Any]]:
+    """A node publishing ViewBatch on ``topics`` on its executor; returns once each publisher
     has one reader (the view's; bounded)."""
     node = rclpy.create_node("fake_graph", context=ctx)
     ex = EventsExecutor(context=ctx)
-    pubs = [node.create_publisher(t, name, 10) for name, t in topics]
+    pubs = [node.create_publisher(ViewBatch, name, VIEW_QOS) for name in topics]
     ex.add_node(node)
     for _ in range(500):
         if min(p.get_subscription_count() for p in pubs) == 1:
@@ -269,53 +278,106 @@ def _fake_graph(ctx: Context, topics: Sequence[tuple[str, Any]]) -> tuple[Any, A
     return node, ex, pubs
 
 
+def _truth(stroke_m: float, t_s: float) -> PlantTruth:
+    m = PlantTruth(stroke_m=stroke_m)
+    m.header.stamp = time_msg(t_s)
+    return m
+
+
+def _setpoint(position_m: float, t_s: float) -> CylinderSetpoint:
+    m = CylinderSetpoint(position_m=position_m)
+    m.header.stamp = time_msg(t_s)
+    return m
+
+
 def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
                                                              tmp_path: Path) -> None:
-    """Real time: /sim/truth/view goes out in the plant's tick, the chain's copies of the same
-    period later. A poll in between holds the sample back (at most COHERENCE_POLLS polls)
-    instead of logging truth of one interval with the setpoint of the one before."""
+    """Real time: the nodes send their batches of one block within a millisecond or so, and a
+    poll in between sees only some. A sample whose interval another control-rate topic has not
+    reached is held back (at most COHERENCE_POLLS polls from the one that took it) instead of
+    being logged with the setpoint of the interval before."""
     from boom_tools.live_view import COHERENCE_POLLS
 
     view = _polled_view(ctx, tmp_path / "c.rrd")
-    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, [("/sim/truth/view", PlantTruth), (
-        "/boom/cylinder/setpoint/view", CylinderSetpoint)])
+    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, ["/sim/truth/view",
+                                                 "/boom/cylinder/setpoint/view"])
     try:
-        def send(pub_: Any, msg: Any, t_s: float) -> None:
-            msg.header.stamp = time_msg(t_s)
-            pub_.publish(msg)
-
-        def poll_until_taken(topic: str, t_s: float) -> bool:
-            got = False
-            for _ in range(500):  # bounded: until the message was taken
-                got = view.poll_once() or got
-                if _latest_ns(view, topic) == round(t_s * 1e9):
-                    return got
-            raise AssertionError(f"{topic} at {t_s} s never arrived")
-
-        send(p_sp, CylinderSetpoint(position_m=0.001), 0.0)
-        send(p_truth, PlantTruth(stroke_m=0.001), 0.0)
-        assert poll_until_taken("/sim/truth", 0.0)  # both at 0.0: offered at once
-        send(p_truth, PlantTruth(stroke_m=0.002), 0.02)  # the setpoint's 0.02 s not yet
-        assert not poll_until_taken("/sim/truth", 0.02)
+        _send_batch(p_sp, [_setpoint(0.001, 0.0)])
+        _send_batch(p_truth, [_truth(0.001, 0.0)])
+        assert _poll_until(view, {"/sim/truth": 0.0, "/boom/cylinder/setpoint": 0.0}) == 1
+        _send_batch(p_truth, [_truth(0.002, 0.02)])  # the setpoint's 0.02 s not yet
+        assert _poll_until(view, {"/sim/truth": 0.02}) == 0
         assert view.waits >= 1
-        send(p_sp, CylinderSetpoint(position_m=0.002), 0.02)
-        assert poll_until_taken("/boom/cylinder/setpoint", 0.02)  # now the pair is complete
-        # a setpoint that stops: the next samples go out after COHERENCE_POLLS polls each
-        send(p_truth, PlantTruth(stroke_m=0.003), 0.04)
-        poll_until_taken("/sim/truth", 0.04)
+        _send_batch(p_sp, [_setpoint(0.002, 0.02)])
+        assert _poll_until(view, {"/boom/cylinder/setpoint": 0.02}) == 1  # the pair is complete
+        # a setpoint that stops: the truth batch waits its polls once, then goes out whole
+        _send_batch(p_truth, [_truth(0.003, 0.04), _truth(0.004, 0.06)])
+        assert _poll_until(view, {"/sim/truth": 0.06}) == 0  # the poll that took it holds
+        waits = view.waits
         polls = [view.poll_once() for _ in range(COHERENCE_POLLS)]
-        assert sum(polls) == 1 and view.waits >= 1 + COHERENCE_POLLS
+        assert polls == [0] * (COHERENCE_POLLS - 1) + [2]
+        assert view.waits == waits + COHERENCE_POLLS - 1
         counters = view.close()
     finally:
         ex.shutdown()
         view.destroy_node()
         pub.destroy_node()
-    assert counters["offered"] == 3 and counters["logged"] == 3
+    assert counters["offered"] == 4 and counters["logged"] == 4
     data = read_rrd(tmp_path / "c.rrd")
     assert [v[0] for v in data["series/cylinder/setpoint_m"]["Scalars:scalars"]] == (
-        pytest.approx([0.001, 0.002, 0.002]))
+        pytest.approx([0.001, 0.002, 0.002, 0.002]))
     assert [v[0] for v in data["series/cylinder/position_m"]["Scalars:scalars"]] == (
-        pytest.approx([0.001, 0.002, 0.003]))
+        pytest.approx([0.001, 0.002, 0.003, 0.004]))
+
+
+def test_each_sample_goes_with_the_other_topics_of_its_interval(ctx: Context,
+                                                                tmp_path: Path) -> None:
+    """Batches bring many samples per poll: each trigger sample is logged with the other
+    topics' newest samples up to its own grid interval, not with the newest that came; a
+    batch that goes back in time (a loop) does not leave the samples from before it stuck."""
+    view = _polled_view(ctx, tmp_path / "j.rrd")
+    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, ["/sim/truth/view",
+                                                 "/boom/cylinder/setpoint/view"])
+    try:
+        _send_batch(p_sp, [_setpoint(0.01 * (i + 1), 0.02 * i) for i in range(5)])
+        _send_batch(p_truth, [_truth(0.1 * (i + 1), 0.02 * i) for i in range(3)])
+        assert _poll_until(view, {"/sim/truth": 0.04, "/boom/cylinder/setpoint": 0.08}) == 3
+        # the setpoint's 0.06 and 0.08 s wait; then the stamps go back to 0 (a loop)
+        _send_batch(p_sp, [_setpoint(0.5, 0.0)])
+        _send_batch(p_truth, [_truth(0.9, 0.0)])
+        assert _poll_until(view, {"/sim/truth": 0.0}) == 1
+        counters = view.close()
+    finally:
+        ex.shutdown()
+        view.destroy_node()
+        pub.destroy_node()
+    assert counters["offered"] == 4 and counters["errors"] == 0
+    sp = read_rrd(tmp_path / "j.rrd")["series/cylinder/setpoint_m"]  # in time order
+    pairs = sorted(zip(sp["sim_time"], (v[0] for v in sp["Scalars:scalars"]), strict=True))
+    assert [(round(t, 9), round(v, 9)) for t, v in pairs] == [
+        (0.0, 0.01), (0.0, 0.5), (0.02, 0.02), (0.04, 0.03)]
+
+
+def test_a_batch_of_the_wrong_type_is_refused_and_counted(ctx: Context,
+                                                          tmp_path: Path) -> None:
+    view = _polled_view(ctx, tmp_path / "w.rrd")
+    pub, ex, (p_truth,) = _fake_graph(ctx, ["/sim/truth/view"])
+    try:
+        _send_batch(p_truth, [_setpoint(0.001, 0.0)])  # a setpoint on the truth's copy
+        for _ in range(500):  # bounded: until the batch came
+            view.poll_once()
+            if view.rejected:
+                break
+        assert view.rejected == 1 and view.received["/sim/truth"] == 0
+        counters = view.close()
+        error = view.logger.first_error
+    finally:
+        ex.shutdown()
+        view.destroy_node()
+        pub.destroy_node()
+    assert counters == {"offered": 0, "dropped": 0, "logged": 0, "errors": 1}
+    assert error == ("refused a batch of 'boom_msgs/msg/CylinderSetpoint' on /sim/truth/view; "
+                     "it carries boom_msgs/msg/PlantTruth")
 
 
 def test_a_slower_platform_copy_holds_no_sample_back(ctx: Context, tmp_path: Path) -> None:
@@ -323,23 +385,13 @@ def test_a_slower_platform_copy_holds_no_sample_back(ctx: Context, tmp_path: Pat
     every platform_every periods, and at 25 Hz its newest copy lies in an earlier interval of
     the 50 Hz grid every second sample; the sample goes out at once with that copy."""
     view = _polled_view(ctx, tmp_path / "p.rrd", sources="truth")
-    pub, ex, (p_truth, p_pm) = _fake_graph(ctx, [("/sim/truth/view", PlantTruth), (
-        "/platform/motion/view", PlatformMotion)])
+    pub, ex, (p_truth, p_pm) = _fake_graph(ctx, ["/sim/truth/view", "/platform/motion/view"])
     try:
         pm = PlatformMotion(roll_rad=0.01)
         pm.header.stamp = time_msg(0.0)
-        p_pm.publish(pm)
-        for i, t_s in enumerate((0.0, 0.02)):
-            tr = PlantTruth(stroke_m=0.001 * (i + 1))
-            tr.header.stamp = time_msg(t_s)
-            p_truth.publish(tr)
-            got = False
-            for _ in range(500):  # bounded: until both messages were taken
-                got = view.poll_once() or got
-                if (_latest_ns(view, "/sim/truth") == round(t_s * 1e9)
-                        and "/platform/motion" in view._latest):
-                    break
-            assert got, f"the sample at {t_s} s was held back"
+        _send_batch(p_pm, [pm])
+        _send_batch(p_truth, [_truth(0.001, 0.0), _truth(0.002, 0.02)])
+        assert _poll_until(view, {"/sim/truth": 0.02, "/platform/motion": 0.0}) == 2
         assert view.waits == 0
         counters = view.close()
     finally:
@@ -378,7 +430,8 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """The whole graph in lockstep with the view in its process: the plant's trace is the one
-    without the view (bit for bit), and the recording holds the graph's entities."""
+    without the view (bit for bit), and the recording holds the graph's entities up to the
+    run's last sample (the nodes' pending batches go out at their end, flush_views)."""
     from boom_plant_sim.ros_graph import Graph
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
@@ -391,9 +444,8 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
         view = None
         try:
             if with_view:
-                view = RerunViewNode(context=graph.context, cli_args=[
-                    "--ros-args", "--params-file", str(ROOT / "config" / "rerun_view.yaml")],
-                    parameter_overrides=[Parameter("rrd_path", value=str(tmp_path / "g.rrd"))])
+                # polled by hand after the run: its history (64 batches) holds the 0.5 s
+                view = _polled_view(graph.context, tmp_path / "g.rrd")
                 graph.executor.add_node(view)
             graph.spin_until(lambda: False, max_spins=2_000_000)
             assert graph.plant.lost == 0
@@ -409,13 +461,25 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
                        "/boom/controller/status":
                            n["controller"].pub_status.get_subscription_count()}
             reader_counts.append(readers)
-            copies = [plant.pub_truth.view_sent, plant.pub_state.view_sent,
-                      n["roll_estimator"]._pub.view_sent, n["setpoint"].pub.view_sent,
-                      n["valve_driver"]._pub.view_sent, plant.pub_platform.view_sent,
-                      n["controller"].pub_status.view_sent]
+            if view is not None:  # the plant sent its last batches when the run ended
+                assert [p._batcher.pending for p in (
+                    plant.pub_truth, plant.pub_state, plant.pub_platform)] == [0, 0, 0]
+                assert n["setpoint"].pub._batcher.pending == 5  # 0.40 to 0.48 s
+            for node in n.values():
+                flush_views(node)  # as at the nodes' end (destroy_node)
+            vps = [plant.pub_truth, plant.pub_state, n["roll_estimator"]._pub,
+                   n["setpoint"].pub, n["valve_driver"]._pub, plant.pub_platform,
+                   n["controller"].pub_status]
+            copies = [p.view_sent for p in vps]
             if view is not None:
-                # 0.5 s at 50 Hz: one copy per 20 ms of stamp time once the view was matched
+                # 0.5 s at 50 Hz: one copy per 20 ms of stamp time once the view was matched,
+                # in 3 batches (0-0.2, 0.2-0.4 s and the end)
                 assert all(20 <= c <= 25 for c in copies), copies
+                assert all(p.view_batches == 3 for p in vps), [p.view_batches for p in vps]
+                for _ in range(500):  # bounded: until the run's last batches came
+                    view.poll_once()
+                    if min(view.newest_ns(t) for t in view.topics.values()) >= 480_000_000:
+                        break
                 counters = view.close()
             else:
                 assert copies == [0] * 7  # nobody subscribes: no copy is sent
@@ -428,6 +492,8 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
     assert reader_counts[0]["/sim/truth"] == 0  # so the plant built no full-rate truth
     assert counters["offered"] >= 1 and counters["errors"] == 0
     assert counters["logged"] == counters["offered"] - counters["dropped"]
+    assert counters["offered"] == counters["logged"] == 25  # 0 to 0.48 s at 50 Hz, all seen
     data = read_rrd(tmp_path / "g.rrd")
     assert {"series/roll/to_target_rad", "series/roll/measured_rad", "series/valve/applied_v",
             "series/load/pressure_pa", "series/cylinder/setpoint_m", "world/boom"} <= set(data)
+    assert data["series/cylinder/setpoint_m"]["sim_time"][-1] == pytest.approx(0.48)

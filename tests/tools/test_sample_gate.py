@@ -1,4 +1,4 @@
-"""Tests of boom_tools.live_view.SampleGate: which poll of the live view offers a sample."""
+"""Tests of boom_tools.live_view.SampleGate: which samples the live view logs, and when."""
 
 from __future__ import annotations
 
@@ -8,61 +8,56 @@ MS = 1_000_000
 PERIOD = 20 * MS  # 50 Hz
 
 
-def test_a_new_due_trigger_stamp_is_offered_once() -> None:
+def test_a_new_due_trigger_stamp_is_taken_once() -> None:
     g = SampleGate(PERIOD, coherent=True)
     assert g.last_ns == -1
-    assert g.offer(100 * MS, [100 * MS])
+    assert g.take(100 * MS)
     assert g.last_ns == 100 * MS
-    assert not g.offer(100 * MS, [100 * MS])  # the same stamp again
-    assert not g.offer(110 * MS, [110 * MS])  # new, but in the same 20 ms interval
-    assert g.offer(120 * MS, [120 * MS])
+    assert not g.take(100 * MS)  # the same stamp again
+    assert not g.take(110 * MS)  # new, but in the same 20 ms interval
+    assert g.take(120 * MS)
 
 
 def test_a_lagging_topic_holds_the_sample_back_for_a_few_polls_only() -> None:
     g = SampleGate(PERIOD, coherent=True)
-    assert g.offer(100 * MS, [100 * MS])
     # the trigger of the next interval is there, the setpoint's copy still of the last one
-    held = [g.offer(120 * MS, [100 * MS, 120 * MS]) for _ in range(COHERENCE_POLLS)]
-    assert held == [False] * COHERENCE_POLLS and g.waits == COHERENCE_POLLS
-    assert g.offer(120 * MS, [100 * MS, 120 * MS])  # a topic that stopped does not stop it
-    # a copy stamped a little earlier within the same interval is not late
-    assert g.offer(141 * MS, [140 * MS])
+    held = [g.hold(120 * MS, [100 * MS, 120 * MS], polls) for polls in range(COHERENCE_POLLS)]
+    assert held == [True] * COHERENCE_POLLS and g.waits == COHERENCE_POLLS
+    # a topic that stopped does not stop it: once it has waited its polls, it goes
+    assert not g.hold(120 * MS, [100 * MS, 120 * MS], COHERENCE_POLLS)
+    assert not g.hold(120 * MS, [100 * MS], COHERENCE_POLLS + 5)
     assert g.waits == COHERENCE_POLLS
 
 
-def test_a_sample_already_offered_is_not_waited_for_again() -> None:
+def test_a_copy_stamped_a_little_earlier_in_the_same_interval_is_not_late() -> None:
     g = SampleGate(PERIOD, coherent=True)
-    assert g.offer(120 * MS, [120 * MS])
-    # polled again before the next trigger, with a copy of an earlier interval still newest
-    # on another topic (a topic that stopped): no wait counted for a sample already sent
-    assert not g.offer(120 * MS, [100 * MS])
-    assert g.waits == 0
-
-
-def test_the_waits_start_again_for_each_sample() -> None:
-    g = SampleGate(PERIOD, coherent=True)
-    for trigger in (120, 140):  # a topic stuck at 100 ms holds each new sample back again
-        held = [g.offer(trigger * MS, [100 * MS]) for _ in range(COHERENCE_POLLS)]
-        assert held == [False] * COHERENCE_POLLS
-        assert g.offer(trigger * MS, [100 * MS])
-    assert g.waits == 2 * COHERENCE_POLLS
+    assert not g.hold(141 * MS, [140 * MS], 0)
+    assert g.hold(141 * MS, [139 * MS], 0)  # the interval before
+    assert g.waits == 1
 
 
 def test_the_lagging_topic_arriving_releases_the_sample_at_once() -> None:
     g = SampleGate(PERIOD, coherent=True)
-    assert not g.offer(120 * MS, [100 * MS])
-    assert g.offer(120 * MS, [120 * MS])
+    assert g.hold(120 * MS, [100 * MS], 0)
+    assert not g.hold(120 * MS, [120 * MS], 1)
+    assert not g.hold(120 * MS, [], 0)  # no other topic yet: nothing to wait for
     assert g.waits == 1
 
 
 def test_without_coherence_or_with_the_view_off_nothing_waits() -> None:
     g = SampleGate(PERIOD, coherent=False)
-    assert g.offer(120 * MS, [100 * MS]) and g.waits == 0
+    assert not g.hold(120 * MS, [100 * MS], 0) and g.waits == 0
+    assert g.take(120 * MS)
     off = SampleGate(0, coherent=True)
-    assert not off.offer(120 * MS, [100 * MS]) and off.waits == 0
+    assert not off.take(120 * MS)
 
 
 def test_stamps_that_go_back_restart_the_stream() -> None:
     g = SampleGate(PERIOD, coherent=True)
-    assert g.offer(500 * MS, [500 * MS])
-    assert g.offer(0, [0])  # a bag played again
+    assert g.take(500 * MS)
+    assert g.take(0)  # a bag played again
+
+
+def test_intervals_are_the_grid_s_or_the_stamps_with_the_grid_off() -> None:
+    assert SampleGate(PERIOD, coherent=True).interval(41 * MS) == 2
+    assert SampleGate(0, coherent=True).interval(41 * MS) == 41 * MS

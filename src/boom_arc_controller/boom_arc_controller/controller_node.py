@@ -43,7 +43,7 @@ from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher
+from boom_sensors.ros_view import ViewedPublisher, flush_views
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns, time_ns
 
@@ -237,6 +237,11 @@ class ControllerNode(Node):
     def _new_pairer(self) -> StampPairer:
         return StampPairer(2, self._on_pair, lambda: self.pub_cmd.publish(self._cmd))
 
+    def destroy_node(self) -> None:
+        """Send the live view's pending batch (ros_view.flush_views), then destroy the node."""
+        flush_views(self)
+        super().destroy_node()
+
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         """~/reset: restart the control law (θ̂ to nominal, integrator), bumplessly."""
         del request
@@ -409,7 +414,7 @@ class ControllerNode(Node):
         msg.control_v = float(self.stage.shadow_v)
         msg.holding = h.holding
         msg.hold_reason = h.reason
-        self.pub_status.send(msg, full, view)
+        self.pub_status.send(msg, full, view, force_view)
 
     def _diagnostics(self, stamp: Any) -> None:
         level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {

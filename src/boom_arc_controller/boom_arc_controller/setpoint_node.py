@@ -38,7 +38,7 @@ from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher
+from boom_sensors.ros_view import ViewedPublisher, flush_views
 from boom_sensors.schema import Param, Schema
 from boom_sensors.stamp_pairing import StampPairer, stamp_ns
 
@@ -158,6 +158,11 @@ class SetpointNode(Node):
                                 b0=v["model.b0"], b1=v["model.b1"])
         cfg = SetpointConfig(v["filter_time_constant_s"], v["stroke_limit_m"])
         return model, cfg, v["reengage_time_s"]
+
+    def destroy_node(self) -> None:
+        """Send the live view's pending batch (ros_view.flush_views), then destroy the node."""
+        flush_views(self)
+        super().destroy_node()
 
     def _new_pairer(self) -> StampPairer:
         return StampPairer(2, self._on_pair, lambda: self.pub.publish(self._out))

@@ -49,7 +49,7 @@ from boom_sensors.ros_params import (
     run_node,
 )
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher
+from boom_sensors.ros_view import ViewedPublisher, flush_views
 
 from .ros_time import now_ns_of
 from .valve_backends import ValveBackend, open_backend
@@ -225,7 +225,8 @@ class ValveDriverNode(LifecycleNode):
             self.backend = None
 
     def destroy_node(self) -> None:
-        """Write 0 V and close the backend, then destroy the node."""
+        """Send the live view's pending batch, write 0 V, close the backend, destroy the node."""
+        flush_views(self)
         try:
             self._null_backend()
             self._close_backend()

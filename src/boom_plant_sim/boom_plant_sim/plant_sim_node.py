@@ -44,7 +44,7 @@ from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, init_ros
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher
+from boom_sensors.ros_view import ViewedPublisher, flush_views
 from boom_sensors.schema import Param, Schema, greater_than
 
 from .lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
@@ -199,6 +199,11 @@ class PlantSimNode(Node):
             self._publish_sample()
         else:
             self._rt_timer = self.create_timer(self.dt, self._on_realtime_tick)
+
+    def destroy_node(self) -> None:
+        """Send the live view's pending batch (ros_view.flush_views), then destroy the node."""
+        flush_views(self)
+        super().destroy_node()
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.values = values
@@ -401,6 +406,7 @@ class PlantSimNode(Node):
 
     def _end(self) -> None:
         self.finished = True
+        flush_views(self)  # the run's last samples reach the live view now
         self._publish_status("run finished")
         out = self.values["metrics_out"]
         if out:

@@ -35,6 +35,7 @@ from boom_sensors.ros_params import (
     run_node,
 )
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_sensors.ros_view import flush_views
 from boom_sensors.schema import Param, Schema, greater_than, valid_topic_names
 from boom_sensors.sensor_backends import DISTANCE_BACKENDS, PollCounts, open_distance_backend
 
@@ -204,9 +205,10 @@ class PolledSensorNode(LifecycleNode):
             self.backend = None
 
     def destroy_node(self) -> None:
-        """Close the device, then destroy the node."""
+        """Close the device, send the live view's pending batch, then destroy the node."""
         if getattr(self, "backend", None) is not None:
             self._close()
+        flush_views(self)
         super().destroy_node()
 
     def _on_poll(self) -> None:

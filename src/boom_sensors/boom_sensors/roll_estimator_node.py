@@ -55,7 +55,7 @@ from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_clock import JumpWatchedClock, now_ns_of
 from boom_sensors.ros_params import declare_schema_or_destroy, run_node
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher
+from boom_sensors.ros_view import ViewedPublisher, flush_views
 from boom_sensors.schema import Param, Schema, topic_name_problem
 from boom_sensors.sensor_health import (
     EstimateSample,
@@ -243,6 +243,11 @@ class RollEstimatorNode(Node):
                                       QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(v["pairing_timeout_s"] / 4.0, self.pairer.check_timeout, clock=steady)
+
+    def destroy_node(self) -> None:
+        """Send the live view's pending batch (ros_view.flush_views), then destroy the node."""
+        flush_views(self)
+        super().destroy_node()
 
     def _receiver(self, slot: int) -> Callable[[Range], None]:
         def receive(msg: Range) -> None:

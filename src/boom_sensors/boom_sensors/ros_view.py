@@ -1,43 +1,85 @@
-"""Publishers with a decimated copy on ``<topic>/view`` for the live view.
+"""Publishers with a decimated, batched copy on ``<topic>/view`` for the live view.
 
 The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
 reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
 and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
 publishes a topic the view shows also publishes a copy of it, decimated by stamp time
-(boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to ``view_rate_hz``,
-on ``<topic>/view`` with the same type (the 100 Hz controller status and platform motion too:
-the view logs at 50 Hz, and each message it reads costs the graph's side of the link as
-well). The copy is sent only while something subscribes to it; that check runs at the
+(boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to ``view_rate_hz``
+(the 100 Hz controller status and platform motion too: the view logs at 50 Hz). What the copy
+costs the loop is the number of messages it takes (ninth session, docs/LIVE_VIEW.md), so the
+samples go out in batches: each due message is serialized (4 to 6 µs, the snapshot of a message
+that the node may reuse) and collected, and one boom_msgs/ViewBatch per VIEW_BATCH_S of stamp
+time (boom_sensors.decimation.BlockBatcher) carries them, 5 messages a second per copy instead
+of 50. The copy is sent only while something subscribes to it; that check runs at the
 decimated rate. A graph without a view pays the stamp read and the grid test per message:
 0.5 µs per publication measured (0.87 against 0.39 µs for a bare publish call on a stand-in
 publisher, timeit), 5 to 6 publications per period. A state change that must reach the view
 although its stamp lies in an interval already sent (the valve driver's last 0 V on stop or
-disable, the controller's hold or re-engage) is forced.
+disable, the controller's hold or re-engage) is forced: it is added and its batch sent at
+once. A node's pending batch goes out when it is destroyed (`flush_views`), so a view that
+outlives the graph gets the end of the run.
 """
 
 from __future__ import annotations
 
+import contextlib
+import weakref
+from array import array
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.serialization import serialize_message
+
+from boom_msgs.msg import ViewBatch
 
 from . import ros_intra as _intra
-from .decimation import VIEW_SUFFIX, GridDecimator, period_ns_of
+from .decimation import VIEW_BATCH_S, VIEW_SUFFIX, BlockBatcher, GridDecimator, period_ns_of
 from .stamp_pairing import stamp_ns
 
-__all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher"]
+__all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher", "batch_message", "flush_views",
+           "type_name"]
 
 VIEW_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
-                      history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+                      history=QoSHistoryPolicy.KEEP_LAST, depth=4,
                       durability=QoSDurabilityPolicy.VOLATILE)
-"""Best effort, keep the newest only (as sensor-data topics): the view takes the latest sample
-when it polls, and a lost copy is not worth an acknowledgement or a resend by the control
-node's DDS threads. A reliable subscription does not match it (``ros2 topic echo`` adapts to the
-publisher)."""
+"""Best effort (as sensor-data topics): a lost batch is not worth an acknowledgement or a
+resend by the control node's DDS threads. Keep the last 4: a stamp jump or a forced sample
+sends two batches back to back. A reliable subscription does not match it (``ros2 topic echo``
+adapts to the publisher)."""
+
+_VIEWED: weakref.WeakKeyDictionary[Any, list[ViewedPublisher]] = weakref.WeakKeyDictionary()
+"""Node -> its ViewedPublishers (flush_views)."""
+
+
+def type_name(msg_type: Any) -> str:
+    """``package/msg/Name`` of a generated message class (ViewBatch.msg_type)."""
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
+def batch_message(msg_type: str, stamp_ns_: int, raws: list[bytes]) -> ViewBatch:
+    """A ViewBatch of serialized samples of type ``msg_type``, stamped ``stamp_ns_``."""
+    out = ViewBatch(msg_type=msg_type, sizes=array("I", [len(r) for r in raws]),
+                    data=array("B", b"".join(raws)))  # arrays: no per-element check
+    out.header.stamp = Time(sec=stamp_ns_ // 1_000_000_000, nanosec=stamp_ns_ % 1_000_000_000)
+    return out
+
+
+def flush_views(node: Any) -> None:
+    """Send the pending batch of every ViewedPublisher of ``node`` (at its end).
+
+    Best effort: after Ctrl-C the context may be gone, and a view copy must never stop a
+    node's teardown, so a failed send is dropped.
+    """
+    for pub in _VIEWED.get(node, ()):
+        with contextlib.suppress(Exception):  # the context is shut down: nothing to send to
+            pub.flush()
 
 
 class ViewedPublisher:
-    """A publisher of ``topic`` plus its decimated copy on ``topic/view`` (module docstring).
+    """A publisher of ``topic`` plus its decimated, batched copy on ``topic/view``.
+
+    See the module docstring.
 
     Args:
         node: The rclpy node that publishes.
@@ -55,11 +97,16 @@ class ViewedPublisher:
                           else node.create_publisher(msg_type, topic, qos))
         # from the resolved name: a node whose topic is remapped (the hot-standby controller's
         # status) sends its copy beside its own topic, not on the unremapped one's copy
-        self.view = node.create_publisher(msg_type, self.full.topic_name + VIEW_SUFFIX,
+        self.view = node.create_publisher(ViewBatch, self.full.topic_name + VIEW_SUFFIX,
                                           VIEW_QOS)
         self._grid = GridDecimator(period_ns_of(view_rate_hz))
+        self._batcher = BlockBatcher(round(VIEW_BATCH_S * 1e9))
+        self._type = type_name(msg_type)
         self.view_sent = 0
-        """Copies published on the view topic."""
+        """Samples sent on the view topic (in batches)."""
+        self.view_batches = 0
+        """Batches published on the view topic."""
+        _VIEWED.setdefault(node, []).append(self)
 
     def set_view_rate(self, view_rate_hz: float) -> None:
         """Change the copy's rate (a parameter set)."""
@@ -67,12 +114,32 @@ class ViewedPublisher:
 
     def view_due(self, stamp_ns: int) -> bool:
         """Whether a message stamped ``stamp_ns`` goes to the view (due and subscribed)."""
-        return self._grid.due(stamp_ns) and self.view.get_subscription_count() > 0
+        if not self._grid.due(stamp_ns):
+            return False
+        if self.view.get_subscription_count() > 0:
+            return True
+        self._batcher.clear()  # nobody reads the copy: a later reader gets no old samples
+        return False
 
-    def publish_view(self, msg: Any) -> None:
-        """Publish ``msg`` on the view topic only (after `view_due` said so)."""
-        self.view.publish(msg)
-        self.view_sent += 1
+    def publish_view(self, msg: Any, force_view: bool = False) -> None:
+        """Add ``msg`` to the view's batch (after `view_due` said so); send what is complete.
+
+        ``force_view``: send its batch now (a state change).
+        """
+        for stamp, raws in self._batcher.add(stamp_ns(msg), serialize_message(msg),
+                                             self._grid.period_ns, flush=force_view):
+            self._send_batch(stamp, raws)
+
+    def flush(self) -> None:
+        """Send the pending batch now (the node's end: `flush_views`)."""
+        stamp, raws = self._batcher.take()
+        if raws and self.view.get_subscription_count() > 0:
+            self._send_batch(stamp, raws)
+
+    def _send_batch(self, stamp: int, raws: list[bytes]) -> None:
+        self.view.publish(batch_message(self._type, stamp, raws))
+        self.view_sent += len(raws)
+        self.view_batches += 1
 
     def _view_wanted(self, stamp_ns: int, force_view: bool) -> bool:
         return self.view_due(stamp_ns) or bool(
@@ -84,7 +151,7 @@ class ViewedPublisher:
         ``force_view``: also when its interval was sent already (a state change the view
         must show; still only while subscribed).
         """
-        self.send(msg, True, self._view_wanted(stamp_ns(msg), force_view))
+        self.send(msg, True, self._view_wanted(stamp_ns(msg), force_view), force_view)
 
     def wanted(self, stamp_ns: int, force_view: bool = False) -> tuple[bool, bool]:
         """For a message not built yet: (the topic has a reader, the copy goes out).
@@ -94,12 +161,12 @@ class ViewedPublisher:
         """
         return self.full.get_subscription_count() > 0, self._view_wanted(stamp_ns, force_view)
 
-    def send(self, msg: Any, full: bool, view: bool) -> None:
-        """Publish ``msg`` where `wanted` said."""
+    def send(self, msg: Any, full: bool, view: bool, force_view: bool = False) -> None:
+        """Publish ``msg`` where `wanted` said (``force_view`` as given to it)."""
         if full:
             self.full.publish(msg)
         if view:
-            self.publish_view(msg)
+            self.publish_view(msg, force_view)
 
     def get_subscription_count(self) -> int:
         """Subscriptions of the topic itself."""

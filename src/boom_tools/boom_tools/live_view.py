@@ -99,10 +99,14 @@ SCHEMA = Schema(
     node="rerun_view",
     params=(
         Param("rate_hz", 50.0, "samples logged per second of stamp time, at most (the first "
-              "sample in each 1/rate_hz interval of stamp time; the poll runs at twice this "
-              "rate in wall time; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the cost; "
-              "above the nodes' view_rate_hz it logs at theirs)", unit="Hz", min=0.01,
-              max=1000.0),
+              "sample in each 1/rate_hz interval of stamp time; 50 Hz is smooth for the eye, "
+              "docs/LIVE_VIEW.md has the cost; above the nodes' view_rate_hz it logs at theirs)",
+              unit="Hz", min=0.01, max=1000.0),
+        Param("poll_hz", 10.0, "polls per second of wall time when reading the batched "
+              "/view copies (decimated): each poll takes every batch that came; at 10 Hz a "
+              "batch (0.2 s of stamp time) is on screen 0.2 to 0.3 s after its first sample "
+              "(the poll of the topics themselves, decimated = false, runs at 2 x rate_hz)",
+              unit="Hz", min=1.0, max=1000.0),
         Param("queue_size", 256, "bound of the queue to the logging thread; a sample offered "
               "to a full queue is dropped and counted", min=1, max=1_000_000),
         Param("batch_size", 25, "samples the logging thread collects before one send to rerun "
@@ -113,9 +117,9 @@ SCHEMA = Schema(
               "status, platform) or measured (a sprayer: no /sim/truth)",
               choices=tuple(SOURCES), read_only=True),
         Param("decimated", True, "read the decimated <topic>/view copies that the nodes "
-              "publish (view_rate_hz, 50 Hz) instead of the graph's topics, so that the view "
-              "puts no reader on a topic of the graph; false for a replayed bag (the replay "
-              "publishes the recorded topics only)", read_only=True),
+              "publish (view_rate_hz, 50 Hz, in batches of 0.2 s) instead of the graph's "
+              "topics, so that the view puts no reader on a topic of the graph; false for a "
+              "replayed bag (the replay publishes the recorded topics only)", read_only=True),
         Param("rrd_path", "rerun_view.rrd", "write the recording to this .rrd file ('' = no "
               "file; relative paths from the working directory); the layout goes next to it "
               "as .rbl", read_only=True),
@@ -138,26 +142,28 @@ SCHEMA = Schema(
 
 
 COHERENCE_POLLS = 3
-"""Polls a due sample waits while another control-rate topic's newest message is older than
-the trigger's (in real time /sim/truth goes out in the plant's tick, the chain's messages of
-the same period 0.3-1 ms later): at most 3 x 10 ms at 50 Hz, so a topic that stopped slows the
-view (to one sample per four polls) but does not stop it."""
+"""Polls a sample of the trigger topic may wait, counted from the poll that took it, while
+another control-rate topic has not reached its grid interval yet (that node's batch of the
+block is on its way: in real time the nodes send their batches of one block within a
+millisecond or so, a poll in between sees only some). At most 0.3 s at 10 Hz (poll_hz); a topic
+that stopped delays each batch that much once, it does not slow the view."""
 
 
 class SampleGate:
-    """Which poll of the live view offers a sample (the rerun_view node's rule, no ROS).
+    """Which samples of the trigger topic the live view logs, and when (no ROS).
 
-    A sample is offered when the trigger topic's newest stamp is new, falls due on the view's
-    grid (at most one per ``period_ns`` of stamp time, boom_sensors.decimation.GridDecimator)
-    and no other control-rate topic lags it: with ``coherent`` (the /view copies), a topic
-    whose newest message lies in an earlier grid interval than the trigger's holds the sample
-    back for up to COHERENCE_POLLS polls (its message of this period is on its way).
-    Intervals, not exact stamps: a copy stamped by another clock a little before the trigger
-    is not late. Without ``coherent`` (the 2 kHz topics themselves, always a period or so
-    apart in real time) nothing waits.
+    A sample is logged when it is new and falls due on the view's grid (at most one per
+    ``period_ns`` of stamp time, boom_sensors.decimation.GridDecimator); the other topics'
+    samples of the same grid interval or earlier go with it (the rerun_view node's join).
+    With ``coherent`` (the batched /view copies) a sample is held back while another
+    control-rate topic's newest sample lies in an earlier grid interval than the sample's, for
+    at most COHERENCE_POLLS polls from the poll that took it (`hold`). Intervals, not exact
+    stamps: a copy stamped by another clock a little before the trigger is not late. Without
+    ``coherent`` (the topics themselves, e.g. a replayed bag, always a period or so apart in
+    real time) nothing waits.
 
     Args:
-        period_ns: The view's grid period (1/rate_hz), 0 = offer nothing.
+        period_ns: The view's grid period (1/rate_hz), 0 = log nothing.
         coherent: Wait for lagging topics (parameter ``decimated``).
     """
 
@@ -165,34 +171,35 @@ class SampleGate:
         self.decimator = GridDecimator(period_ns)
         self.coherent = coherent
         self.waits = 0
-        """Polls that held a due sample back for a lagging topic."""
-        self._waited = 0
+        """Polls that held a sample back for a lagging topic."""
         self.last_ns = -1
-        """Stamp of the last sample offered (ns), -1 before the first."""
+        """Stamp of the last sample logged (ns), -1 before the first."""
 
-    def offer(self, trigger_ns: int, others_ns: Sequence[int]) -> bool:
-        """Whether this poll offers the sample stamped ``trigger_ns``.
+    def interval(self, stamp_ns: int) -> int:
+        """The grid interval of a stamp (the stamp itself while the grid is off)."""
+        period = self.decimator.period_ns
+        return stamp_ns // period if period else stamp_ns
 
-        ``others_ns``: the newest stamp of each other control-rate topic that has one.
+    def hold(self, trigger_ns: int, others_ns: Sequence[int], polls_waited: int) -> bool:
+        """Whether to hold the sample stamped ``trigger_ns`` back at this poll (counted).
+
+        ``others_ns``: the newest stamp of each other control-rate topic that has one;
+        ``polls_waited``: polls since the one that took the sample (0 at that one).
         """
-        if trigger_ns == self.last_ns:
+        if not self.coherent or polls_waited >= COHERENCE_POLLS:
             return False
-        if self._lagging(trigger_ns, others_ns) and self._waited < COHERENCE_POLLS:
-            self._waited += 1  # another topic's message of this stamp is still on its way
+        now = self.interval(trigger_ns)
+        if any(self.interval(t) < now for t in others_ns):
             self.waits += 1
+            return True
+        return False
+
+    def take(self, trigger_ns: int) -> bool:
+        """Whether the sample stamped ``trigger_ns`` (not held) is logged: new and due."""
+        if trigger_ns == self.last_ns or not self.decimator.due(trigger_ns):
             return False
-        if not self.decimator.due(trigger_ns):
-            return False
-        self._waited = 0
         self.last_ns = trigger_ns
         return True
-
-    def _lagging(self, trigger_ns: int, others_ns: Sequence[int]) -> bool:
-        period = self.decimator.period_ns
-        if not self.coherent or period == 0:
-            return False
-        now = trigger_ns // period
-        return any(t // period < now for t in others_ns)
 
 
 @dataclass

@@ -1,19 +1,26 @@
 """rerun_view: the live rerun view of the graph, off the control path.
 
 Nothing of the view runs on the executor that runs the control chain. The node subscribes the
-graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES; with ``decimated``, the
-default, the 50 Hz ``<topic>/view`` copies that the nodes publish, boom_sensors.ros_view, so
-that no topic of the graph gets a reader and, at the default rates, nothing comes faster than
-the view logs) on a helper node that no executor spins, as raw (serialized) messages with
-keep-last-1 history: the DDS layer keeps only the newest sample of each topic and no Python
-callback runs per message. A polling thread takes those newest samples ``2 x rate_hz`` times
-per second (wall time), reads the stamp of the trigger topic (/sim/truth, or /boom/roll
-without it) from its CDR bytes and, when the stamp is new and due (at most ``rate_hz`` per
-second of stamp time as well, boom_sensors.decimation.GridDecimator) and no other
-control-rate topic is still behind it (for at most COHERENCE_POLLS polls; the rule is
-boom_tools.live_view.SampleGate), offers the set to the logging thread through a bounded
-queue (a full queue drops and counts, never blocks). The logging thread deserializes, batches and
-logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
+graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES) on a helper node that no
+executor spins, so no Python callback runs per message; a polling thread takes what came.
+
+- With ``decimated`` (the default) it reads the ``<topic>/view`` copies that the nodes publish
+  (boom_sensors.ros_view): no topic of the graph gets a reader, and each copy comes as
+  boom_msgs/ViewBatch messages of 0.2 s of stamp time (10 samples at 50 Hz), so the graph
+  sends the view 35 messages a second. The poll runs ``poll_hz`` times a second (wall time)
+  and takes every batch that came (keep-last-64 history).
+- Without (a replayed bag: its topics only) it reads the topics themselves with keep-last-1
+  history (the DDS layer keeps only the newest sample) and polls ``2 x rate_hz`` times a
+  second, so that no grid interval is missed.
+
+The samples of each topic wait in stamp order. The trigger topic's (/sim/truth, or /boom/roll
+without it) are joined with the other topics' samples of the same grid interval or earlier
+and offered in order when new and due (at most ``rate_hz`` per second of stamp time,
+boom_sensors.decimation.GridDecimator); with ``decimated``, a sample that another control-rate
+topic has not reached yet waits for at most COHERENCE_POLLS polls (the rule is
+boom_tools.live_view.SampleGate). Offered samples go to the logging thread through a bounded
+queue (a full queue drops and counts, never blocks). The logging thread deserializes, batches
+and logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
 viewer).
 
     ros2 run boom_tools rerun_view --ros-args --params-file config/rerun_view.yaml
@@ -31,6 +38,7 @@ import struct
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -46,9 +54,11 @@ from boom_msgs.msg import (
     PlatformMotion,
     RollEstimate,
     ValveCommand,
+    ViewBatch,
 )
-from boom_sensors.decimation import period_ns_of
+from boom_sensors.decimation import period_ns_of, split_batch
 from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
+from boom_sensors.ros_view import type_name
 
 from .live_view import (
     CONTROL_RATE,
@@ -69,6 +79,15 @@ LATEST = QoSProfile(
 """Best effort, keep only the newest sample: the poll takes it. Best effort matches the
 best-effort /view copies and the graph's reliable publishers alike, and it asks the graph for
 no acknowledgements and no resends: the view is not worth one resend on the graph's side."""
+BATCHES = QoSProfile(
+    reliability=QoSReliabilityPolicy.BEST_EFFORT, history=QoSHistoryPolicy.KEEP_LAST, depth=64,
+    durability=QoSDurabilityPolicy.VOLATILE,
+)
+"""Best effort as the /view copies, keep the last 64 batches: every batch is taken (5 a second
+per copy in real time, about 11 in lockstep at 4500 periods/s; 64 lasts 6 s at poll_hz 1)."""
+QUEUED_MAX = 2000
+"""Samples kept per topic while they wait for their join (40 s at 50 Hz): bounds the memory when
+the trigger topic stops and the others go on (the oldest go)."""
 SILENT_WARNING_S = 5.0
 """Wall time after which a view that has received nothing on its trigger topic warns once."""
 TYPES: dict[str, Any] = {
@@ -159,20 +178,36 @@ class RerunViewNode(Node):
             self._convert, self.adapter.log_samples, v["queue_size"], v["batch_size"],
             v["flush_after_s"])
         self.gate = SampleGate(period_ns_of(v["rate_hz"]), v["decimated"])
-        """Which poll offers a sample (live_view.SampleGate)."""
-        self._latest: dict[str, bytes] = {}
+        """Which sample is logged, and when (live_view.SampleGate)."""
+        self.batched: bool = v["decimated"]
+        """Reading the batched /view copies (else the topics themselves)."""
         self.topics = view_topics(v["sources"], v["decimated"])
         """Subscribed topic -> the graph topic it stands for."""
         topics = tuple(self.topics.values())
         self.trigger = "/sim/truth" if "/sim/truth" in topics else "/boom/roll"
+        self._queued: dict[str, deque[tuple[int, bytes, int]]] = {
+            t: deque(maxlen=QUEUED_MAX) for t in topics}
+        """Per topic, the samples not joined yet: (stamp ns, CDR bytes, poll that took it)."""
+        self._latest: dict[str, bytes] = {}
+        """Per topic, the sample the next offer carries (the newest joined)."""
+        self._latest_ns: dict[str, int] = {}
+        self.received = dict.fromkeys(topics, 0)
+        """Samples taken per topic (from batches, or messages)."""
+        self.rejected = 0
+        """Batches refused (wrong type, sizes that do not add up); counted in errors."""
         # The subscriptions live on a helper node that no executor spins: nothing of the view
-        # runs on the control path; the polling thread takes the newest sample of each.
+        # runs on the control path; the polling thread takes what came.
         self._sampler = Node("rerun_view_sampler", context=self.context,
                              start_parameter_services=False)
         order = [t for t in topics if t != self.trigger] + [self.trigger]
         wire = {t: name for name, t in self.topics.items()}
-        self._subs = [(t, self._sampler.create_subscription(TYPES[t], wire[t], _unused, LATEST,
-                                                            raw=True)) for t in order]
+        self._expected = {t: type_name(TYPES[t]) for t in topics}
+        if self.batched:
+            self._subs = [(t, self._sampler.create_subscription(
+                ViewBatch, wire[t], _unused, BATCHES)) for t in order]
+        else:
+            self._subs = [(t, self._sampler.create_subscription(
+                TYPES[t], wire[t], _unused, LATEST, raw=True)) for t in order]
         self._warned_silent = False
         self.polls = 0
         self.poll_cpu_s = 0.0
@@ -188,29 +223,81 @@ class RerunViewNode(Node):
         self.values = values
         self.gate.decimator.period_ns = period_ns_of(values["rate_hz"])
 
-    def poll_once(self) -> bool:
-        """Take the newest sample of every topic; offer a sample when the trigger is new and due.
+    def poll_once(self) -> int:
+        """Take what came on every topic; offer the trigger's samples that are new and due.
 
         Returns:
-            Whether a sample was queued.
+            Samples queued to the logging thread.
         """
         self.polls += 1
         for topic, sub in self._subs:
-            raw = None
             with sub.handle:
-                while (got := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    raw = got[0]
-            if raw is not None:
-                self._latest[topic] = raw
-        trig = self._latest.get(self.trigger)
-        if trig is None:
-            return False
-        stamp = stamp_ns(trig)
-        others = [stamp_ns(raw) for t, raw in self._latest.items()
-                  if t in CONTROL_RATE and t != self.trigger] if self.gate.coherent else []
-        if not self.gate.offer(stamp, others):
-            return False
-        return self.logger.offer((stamp, dict(self._latest)))
+                while (got := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    self._receive(topic, got[0])
+        return self._drain(final=False)
+
+    def _receive(self, topic: str, msg: Any) -> None:
+        if not self.batched:
+            raws = [msg]
+        elif msg.msg_type != self._expected[topic]:
+            self._reject(f"a batch of {msg.msg_type!r} on {topic}/view; it carries "
+                         f"{self._expected[topic]}")
+            return
+        else:
+            try:
+                raws = split_batch(msg.sizes, msg.data.tobytes())
+            except ValueError as exc:
+                self._reject(f"{topic}/view: {exc}")
+                return
+        q = self._queued[topic]
+        for raw in raws:
+            q.append((stamp_ns(raw), raw, self.polls))
+        self.received[topic] += len(raws)
+
+    def _reject(self, what: str) -> None:
+        self.rejected += 1
+        self.logger.first_error = self.logger.first_error or f"refused {what}"
+
+    def newest_ns(self, topic: str) -> int:
+        """Stamp of the newest sample taken on ``topic`` (ns), -1 before the first."""
+        q = self._queued[topic]
+        return q[-1][0] if q else self._latest_ns.get(topic, -1)
+
+    def _drain(self, final: bool) -> int:
+        """Offer the trigger's queued samples in order (``final``: without waiting)."""
+        trig = self._queued[self.trigger]
+        queued = 0
+        while trig:
+            t_ns, raw, took = trig[0]
+            if not final and self.gate.coherent:
+                others = [n for t in CONTROL_RATE if t != self.trigger and t in self._queued
+                          and (n := self.newest_ns(t)) >= 0]
+                if self.gate.hold(t_ns, others, self.polls - took):
+                    break  # another topic's batch of this block is on its way
+            trig.popleft()
+            self._join(t_ns)
+            self._latest[self.trigger], self._latest_ns[self.trigger] = raw, t_ns
+            if self.gate.take(t_ns):
+                queued += self.logger.offer((t_ns, dict(self._latest)))
+        return queued
+
+    def _join(self, trigger_ns: int) -> None:
+        """Move each other topic's samples up to the trigger's grid interval into _latest."""
+        limit = self.gate.interval(trigger_ns)
+        for topic, q in self._queued.items():
+            if topic == self.trigger:
+                continue
+            while q:
+                s = q[0][0]
+                if self.batched and self.gate.interval(s) > limit:
+                    # ahead of the trigger: it waits, unless the stamps go back after it
+                    # (a reset or a loop: it is from before the jump)
+                    if not any(e[0] < s for e in q):
+                        break
+                    q.popleft()
+                    continue
+                _, self._latest[topic], _ = q.popleft()
+                self._latest_ns[topic] = s
 
     @property
     def waits(self) -> int:
@@ -231,7 +318,7 @@ class RerunViewNode(Node):
             except Exception as exc:  # a destroyed context at shutdown: stop polling
                 self.logger.first_error = self.logger.first_error or f"poll: {exc}"
                 return
-            if (not self._warned_silent and self.trigger not in self._latest
+            if (not self._warned_silent and self.received[self.trigger] == 0
                     and time.monotonic() - start > SILENT_WARNING_S):
                 self._warned_silent = True
                 wire = next(w for w, t in self.topics.items() if t == self.trigger)
@@ -239,7 +326,9 @@ class RerunViewNode(Node):
                     f"nothing on {wire} after {SILENT_WARNING_S:g} s: is the graph running "
                     f"(ROS_DOMAIN_ID), is its view_rate_hz 0, or is this a replayed bag "
                     f"(then -p decimated:=false)?")
-            due += 0.5 / self.values["rate_hz"]  # twice the rate: the grid is not missed
+            # batches: poll_hz; the topics themselves: twice the rate, no interval is missed
+            due += (1.0 / self.values["poll_hz"] if self.batched
+                    else 0.5 / self.values["rate_hz"])
             now = time.monotonic()
             if due < now:
                 due = now
@@ -257,10 +346,13 @@ class RerunViewNode(Node):
             if self._poller.is_alive():
                 self._poller.join(10.0)
             try:
-                self.poll_once()  # the newest samples, e.g. the end of a run
+                self.poll_once()  # what came last, e.g. the end of a run
             except Exception as exc:  # the context may be shut down already
                 self.logger.first_error = self.logger.first_error or f"poll: {exc}"
+            self._drain(final=True)  # nothing more is coming: what waited goes now
             self.logger.close()
+            self.logger.errors += self.rejected
+            self.rejected = 0
             counters = dict(self.logger.counters())
             problem = ""
             try:

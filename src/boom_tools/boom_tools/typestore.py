@@ -18,7 +18,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 __all__ = ["BOOM_MSGS", "boom_msg_dir", "typestore"]
 
 BOOM_MSGS = ("ControllerStatus", "CylinderSetpoint", "CylinderState", "PlantTruth",
-             "PlatformMotion", "RollEstimate", "ValveCommand")
+             "PlatformMotion", "RollEstimate", "ValveCommand", "ViewBatch")
 
 
 def boom_msg_dir() -> Path:
