@@ -59,6 +59,13 @@ switches, /proc).
 (the nodes' ``view_rate_hz``) and logging at it: what the view costs when it is sent fewer
 messages. With ``--rate-hz`` equal to it, the other view case logs as little but is sent the
 50 Hz copies: the difference is the messages alone.
+
+    .venv/bin/python tools/bench_rerun.py --view process --control --unbatched [--repeats 18]
+
+``--unbatched``: each repeat also runs the view with every copy sample in a batch of its own
+(the graph's ``boom_sensors.ros_view.VIEW_BATCH_S`` set to 1 ns for that run): 350 messages a
+second as before the tenth session's batches (plus the serialization of each sample, 4-6 us,
+which the copies before did not have), against the batched copies' 35, in the same runs.
 """
 
 from __future__ import annotations
@@ -198,7 +205,8 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
                 tmp: Path, nice: int = 0, decimated: bool = True,
                 period_s: float = 0.0005, view_cpus: str = "",
                 load_pid: int | None = None,
-                slow_hz: float | None = None) -> dict[str, Any]:
+                slow_hz: float | None = None,
+                batch_s: float | None = None) -> dict[str, Any]:
     """One real-time run of the graph in this process; the view (if any) as its own process.
 
     The view process is started first and the graph spins only once the view has subscribed
@@ -207,7 +215,8 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     logs when it closes (SIGINT after the run). ``load_pid``: a stand-in load process whose
     wake-ups over the run are counted as the view's are. ``slow_hz``: every /view copy the
     view reads comes at this rate (the nodes' view_rate_hz; the topics themselves keep their
-    rates) and the view logs at it.
+    rates) and the view logs at it. ``batch_s``: the stamp time one batch of a copy covers
+    in this run's graph (boom_sensors.ros_view.VIEW_BATCH_S, read when the nodes are built).
     """
     dom = next(_dom)
     over: dict[str, dict[str, Any]] = {
@@ -222,7 +231,15 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
     view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated, view_cpus)
             if with_view else None)
-    graph = Graph(CONFIG, over, dom)
+    from boom_sensors import ros_view
+
+    default_batch_s = ros_view.VIEW_BATCH_S
+    try:
+        if batch_s is not None:
+            ros_view.VIEW_BATCH_S = batch_s
+        graph = Graph(CONFIG, over, dom)
+    finally:
+        ros_view.VIEW_BATCH_S = default_batch_s
     m: dict[str, Any] = {}
     try:
         if view is not None:
@@ -416,6 +433,9 @@ def _what_it_reads(sources: str, decimated: bool) -> str:
     return f"{', '.join(fast)} (2 kHz) and {', '.join(slow)} (100 Hz)"
 
 
+UNBATCHED = "view reads copies, unbatched"
+"""--unbatched: the label of the run where each copy sample goes out alone (VIEW_BATCH_S 1 ns)."""
+
 SLOW = "view reads copies, slow"
 """--slow-hz: the label of the run where every topic the view reads comes at that rate."""
 
@@ -424,13 +444,14 @@ CONTROL = "without, again"
 
 
 def _cases(reads: str, control: bool = False, load: bool = False,
-           slow: bool = False) -> list[tuple[str, bool | None]]:
+           slow: bool = False, unbatched: bool = False) -> list[tuple[str, bool | None]]:
     """(label, decimated or None for no view) of one repeat, in the order they run."""
     views = [(r, READS[r]) for r in READS if reads in (r, "both")]
     again = [(CONTROL, None)] if control else []
     stand_in = [(LOAD, None)] if load else []
     return [("without", None), *again, *stand_in,
-            *((f"view reads {r}", d) for r, d in views), *([(SLOW, True)] if slow else [])]
+            *((f"view reads {r}", d) for r, d in views), *([(SLOW, True)] if slow else []),
+            *([(UNBATCHED, True)] if unbatched else [])]
 
 
 def main_process(args: argparse.Namespace) -> None:
@@ -458,7 +479,7 @@ def main_process(args: argparse.Namespace) -> None:
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
     if args.repeats < 1:
         return  # --repeats 0: the publication cost only
-    cases = _cases(args.reads, args.control, args.load > 0, args.slow_hz > 0)
+    cases = _cases(args.reads, args.control, args.load > 0, args.slow_hz > 0, args.unbatched)
     if args.slow_hz:
         print(f"{SLOW}: every /view copy the view reads at {args.slow_hz:g} Hz (the nodes' "
               f"view_rate_hz) and the view logging at it", flush=True)
@@ -477,7 +498,8 @@ def main_process(args: argparse.Namespace) -> None:
                     m = run_process(args.duration_s, with_view, args.sources, args.rate_hz,
                                     Path(tmp), args.view_nice, bool(decimated), args.period_s,
                                     args.view_cpus, load.pid if load is not None else None,
-                                    args.slow_hz if label == SLOW else None)
+                                    args.slow_hz if label == SLOW else None,
+                                    1e-9 if label == UNBATCHED else None)
                 finally:
                     if load is not None:
                         load.kill()
@@ -607,6 +629,10 @@ def main() -> None:
                     help="--view process: each repeat also runs the view with every /view "
                          "copy it reads at this rate (the nodes' view_rate_hz) and logging at "
                          "it: does the view's cost follow its messages?")
+    ap.add_argument("--unbatched", action="store_true",
+                    help="--view process: each repeat also runs the view with every copy "
+                         "sample in a batch of its own (350 messages a second, as before the "
+                         "batches) against the batched copies (35)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
