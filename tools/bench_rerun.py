@@ -483,8 +483,11 @@ def main_process(args: argparse.Namespace) -> None:
     if args.slow_hz:
         print(f"{SLOW}: every /view copy the view reads at {args.slow_hz:g} Hz (the nodes' "
               f"view_rate_hz) and the view logging at it", flush=True)
+    if args.unbatched:
+        print(f"{UNBATCHED}: the same copies, each sample in a message of its own (350 "
+              f"messages a second)", flush=True)
     for label, decimated in cases[1:]:
-        if decimated is not None and label != SLOW:
+        if decimated is not None and label not in (SLOW, UNBATCHED):
             print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
     rows: dict[tuple[int, str], dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
