@@ -2,12 +2,14 @@
 # defaults (boom_tools.live_view.SCHEMA). Load with: --ros-args --params-file config/rerun_view.yaml
 rerun_view:
   ros__parameters:
-    # samples logged per second of stamp time, at most (decimation of the 2 kHz topics, on a
-    # 1/rate_hz grid of the stamps; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the cost).
+    # samples logged per second of stamp time, at most (the first sample in each 1/rate_hz interval
+    # of stamp time; 50 Hz is smooth for the eye, docs/LIVE_VIEW.md has the cost; above the nodes'
+    # view_rate_hz it logs at theirs).
     rate_hz: 50.0  # [Hz], in [0.01, 1000]
     # polls per second of wall time when reading the batched /view copies (decimated): each poll
-    # takes every batch that came; at 10 Hz a batch (0.2 s of stamp time) is on screen 0.2 to
-    # 0.3 s after its first sample (the poll of the topics themselves runs at 2 x rate_hz).
+    # takes every batch that came; at 10 Hz a batch (0.2 s of stamp time) is taken 0.2 to 0.3 s
+    # after its first sample, and batch_size adds up to 0.5 s before rerun shows it (the poll of the
+    # topics themselves, decimated = false, runs at 2 x rate_hz).
     poll_hz: 10.0  # [Hz], in [1, 1000]
     # bound of the queue to the logging thread; a sample offered to a full queue is dropped and
     # counted.
@@ -19,9 +21,9 @@ rerun_view:
     # topics to show: all, truth (simulator: /sim/truth, setpoint, status, platform) or measured (a
     # sprayer: no /sim/truth).
     sources: "all"  # one of all, truth, measured, read-only
-    # read the decimated <topic>/view copies that the nodes publish (view_rate_hz, 50 Hz, in
-    # batches of 0.2 s) instead of the graph's topics, so that the view puts no reader on a topic of the graph; false for a
-    # replayed bag (the replay publishes the recorded topics only).
+    # read the decimated <topic>/view copies that the nodes publish (view_rate_hz, 50 Hz, in batches
+    # of 0.2 s) instead of the graph's topics, so that the view puts no reader on a topic of the
+    # graph; false for a replayed bag (the replay publishes the recorded topics only).
     decimated: true  # read-only
     # write the recording to this .rrd file ('' = no file; relative paths from the working
     # directory); the layout goes next to it as .rbl.

@@ -12,8 +12,10 @@ serialize them and publish one batch per 0.2 s of stamp time. Printed per run: p
 second, the executor thread's CPU per period, batches sent and M_e; then the medians and
 their difference, and, from one more run with a reader, where the time goes: the copy path
 (``ViewedPublisher.publish_view``, which includes ``_send_batch``), the batch sends alone and
-the controller's status building (``ControllerNode._status``), each timed per call with
-``time.perf_counter`` around the method (a wrapper adds about 0.3 us a call).
+the controller's status (``ControllerNode._status``: called at 100 Hz, it builds the message
+only for the 50 Hz copy, and its own copy step is in the copy path's figure as well), each
+timed per call with ``time.perf_counter`` around the method (a wrapper adds about 0.3 us a
+call).
 
 This is the graph's side only, with no other process: the real-time cost with the view as
 its own process is tools/bench_rerun.py (docs/LIVE_VIEW.md, tenth session).

@@ -106,10 +106,17 @@ def test_copy_goes_out_by_stamp_time_in_batches_and_only_while_subscribed() -> N
     pub.publish(_msg(4801 * 500_000))  # 2.4005 s: due, its block (to 2.6 s) not complete
     pub.publish(_msg(4802 * 500_000))  # same 0.1 s interval: not due
     assert pub.view_sent == 101 and pub._batcher.pending == 1
-    flush_views(node)  # the node's end: what is pending goes out
+    pub.set_view_rate(5.0)  # a new rate: the batch begun at the old one goes first
     assert pub.view_sent == 102 and _samples(view.sent[-1]) == [4801 * 500_000]
+    pub.publish(_msg(5000 * 500_000))  # 2.5 s: due on the 0.2 s grid, its block not complete
+    flush_views(node)  # the node's end: what is pending goes out
+    assert pub.view_sent == 103 and _samples(view.sent[-1]) == [5000 * 500_000]
     flush_views(node)  # nothing pending: nothing sent
-    assert pub.view_batches == len(view.sent) == 12
+    pub.publish(_msg(5400 * 500_000))  # 2.7 s: pending again
+    pub.set_view_rate(0.0)  # off: the pending batch goes, nothing after it
+    pub.publish(_msg(5800 * 500_000), force_view=True)
+    flush_views(node)
+    assert pub.view_sent == 104 and pub.view_batches == len(view.sent) == 14
 
 
 def test_a_reader_that_left_gets_no_old_samples_when_it_comes_back() -> None:

@@ -22,7 +22,7 @@ from boom_plant_sim.plant_sim_node import stamp_of, time_msg
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import simulate
 from boom_sensors.decimation import GridDecimator, period_ns_of
-from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, batch_message, flush_views, type_name
+from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, batch_message, type_name
 from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import (
     SCENE_PATHS,
@@ -290,6 +290,14 @@ def _setpoint(position_m: float, t_s: float) -> CylinderSetpoint:
     return m
 
 
+def _feed(view: RerunViewNode, topic: str, msgs: Sequence[Any]) -> None:
+    """Hand ``msgs`` to the view as one batch of ``topic``'s copy, without DDS: as if the
+    last poll had taken it (deterministic order across topics)."""
+    view._receive(topic, batch_message(type_name(type(msgs[0])),
+                                       stamp_of(msgs[-1].header.stamp),
+                                       [serialize_message(m) for m in msgs]))
+
+
 def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
                                                              tmp_path: Path) -> None:
     """Real time: the nodes send their batches of one block within a millisecond or so, and a
@@ -299,29 +307,22 @@ def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
     from boom_tools.live_view import COHERENCE_POLLS
 
     view = _polled_view(ctx, tmp_path / "c.rrd")
-    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, ["/sim/truth/view",
-                                                 "/boom/cylinder/setpoint/view"])
     try:
-        _send_batch(p_sp, [_setpoint(0.001, 0.0)])
-        _send_batch(p_truth, [_truth(0.001, 0.0)])
-        assert _poll_until(view, {"/sim/truth": 0.0, "/boom/cylinder/setpoint": 0.0}) == 1
-        _send_batch(p_truth, [_truth(0.002, 0.02)])  # the setpoint's 0.02 s not yet
-        assert _poll_until(view, {"/sim/truth": 0.02}) == 0
-        assert view.waits >= 1
-        _send_batch(p_sp, [_setpoint(0.002, 0.02)])
-        assert _poll_until(view, {"/boom/cylinder/setpoint": 0.02}) == 1  # the pair is complete
+        _feed(view, "/boom/cylinder/setpoint", [_setpoint(0.001, 0.0)])
+        _feed(view, "/sim/truth", [_truth(0.001, 0.0)])
+        assert view.poll_once() == 1
+        _feed(view, "/sim/truth", [_truth(0.002, 0.02)])  # the setpoint's 0.02 s not yet
+        assert view.poll_once() == 0 and view.waits == 1
+        _feed(view, "/boom/cylinder/setpoint", [_setpoint(0.002, 0.02)])
+        assert view.poll_once() == 1  # the pair is complete
         # a setpoint that stops: the truth batch waits its polls once, then goes out whole
-        _send_batch(p_truth, [_truth(0.003, 0.04), _truth(0.004, 0.06)])
-        assert _poll_until(view, {"/sim/truth": 0.06}) == 0  # the poll that took it holds
-        waits = view.waits
+        _feed(view, "/sim/truth", [_truth(0.003, 0.04), _truth(0.004, 0.06)])
         polls = [view.poll_once() for _ in range(COHERENCE_POLLS)]
         assert polls == [0] * (COHERENCE_POLLS - 1) + [2]
-        assert view.waits == waits + COHERENCE_POLLS - 1
+        assert view.waits == 1 + COHERENCE_POLLS - 1
         counters = view.close()
     finally:
-        ex.shutdown()
         view.destroy_node()
-        pub.destroy_node()
     assert counters["offered"] == 4 and counters["logged"] == 4
     data = read_rrd(tmp_path / "c.rrd")
     assert [v[0] for v in data["series/cylinder/setpoint_m"]["Scalars:scalars"]] == (
@@ -336,21 +337,18 @@ def test_each_sample_goes_with_the_other_topics_of_its_interval(ctx: Context,
     topics' newest samples up to its own grid interval, not with the newest that came; a
     batch that goes back in time (a loop) does not leave the samples from before it stuck."""
     view = _polled_view(ctx, tmp_path / "j.rrd")
-    pub, ex, (p_truth, p_sp) = _fake_graph(ctx, ["/sim/truth/view",
-                                                 "/boom/cylinder/setpoint/view"])
     try:
-        _send_batch(p_sp, [_setpoint(0.01 * (i + 1), 0.02 * i) for i in range(5)])
-        _send_batch(p_truth, [_truth(0.1 * (i + 1), 0.02 * i) for i in range(3)])
-        assert _poll_until(view, {"/sim/truth": 0.04, "/boom/cylinder/setpoint": 0.08}) == 3
-        # the setpoint's 0.06 and 0.08 s wait; then the stamps go back to 0 (a loop)
-        _send_batch(p_sp, [_setpoint(0.5, 0.0)])
-        _send_batch(p_truth, [_truth(0.9, 0.0)])
-        assert _poll_until(view, {"/sim/truth": 0.0}) == 1
+        _feed(view, "/boom/cylinder/setpoint",
+              [_setpoint(0.01 * (i + 1), 0.02 * i) for i in range(5)])
+        _feed(view, "/sim/truth", [_truth(0.1 * (i + 1), 0.02 * i) for i in range(3)])
+        assert view.poll_once() == 3
+        assert view.newest_ns("/boom/cylinder/setpoint") == 80_000_000  # 0.06, 0.08 s wait
+        _feed(view, "/boom/cylinder/setpoint", [_setpoint(0.5, 0.0)])  # a loop: back to 0
+        _feed(view, "/sim/truth", [_truth(0.9, 0.0)])
+        assert view.poll_once() == 1
         counters = view.close()
     finally:
-        ex.shutdown()
         view.destroy_node()
-        pub.destroy_node()
     assert counters["offered"] == 4 and counters["errors"] == 0
     sp = read_rrd(tmp_path / "j.rrd")["series/cylinder/setpoint_m"]  # in time order
     pairs = sorted(zip(sp["sim_time"], (v[0] for v in sp["Scalars:scalars"]), strict=True))
@@ -431,7 +429,7 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
 ) -> None:
     """The whole graph in lockstep with the view in its process: the plant's trace is the one
     without the view (bit for bit), and the recording holds the graph's entities up to the
-    run's last sample (the nodes' pending batches go out at their end, flush_views)."""
+    run's last sample (the plant sends every node's pending batch when the run ends)."""
     from boom_plant_sim.ros_graph import Graph
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
@@ -461,15 +459,11 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
                        "/boom/controller/status":
                            n["controller"].pub_status.get_subscription_count()}
             reader_counts.append(readers)
-            if view is not None:  # the plant sent its last batches when the run ended
-                assert [p._batcher.pending for p in (
-                    plant.pub_truth, plant.pub_state, plant.pub_platform)] == [0, 0, 0]
-                assert n["setpoint"].pub._batcher.pending == 5  # 0.40 to 0.48 s
-            for node in n.values():
-                flush_views(node)  # as at the nodes' end (destroy_node)
             vps = [plant.pub_truth, plant.pub_state, n["roll_estimator"]._pub,
                    n["setpoint"].pub, n["valve_driver"]._pub, plant.pub_platform,
                    n["controller"].pub_status]
+            # the plant sent the last batches of every node in its process when the run ended
+            assert [p._batcher.pending for p in vps] == [0] * 7
             copies = [p.view_sent for p in vps]
             if view is not None:
                 # 0.5 s at 50 Hz: one copy per 20 ms of stamp time once the view was matched,
@@ -492,7 +486,8 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
     assert reader_counts[0]["/sim/truth"] == 0  # so the plant built no full-rate truth
     assert counters["offered"] >= 1 and counters["errors"] == 0
     assert counters["logged"] == counters["offered"] - counters["dropped"]
-    assert counters["offered"] == counters["logged"] == 25  # 0 to 0.48 s at 50 Hz, all seen
+    # every truth sample the plant sent was logged, to the run's last (0.48 s at 50 Hz)
+    assert counters["offered"] == counters["logged"] == copies[0] >= 20
     data = read_rrd(tmp_path / "g.rrd")
     assert {"series/roll/to_target_rad", "series/roll/measured_rad", "series/valve/applied_v",
             "series/load/pressure_pa", "series/cylinder/setpoint_m", "world/boom"} <= set(data)

@@ -44,12 +44,12 @@ def test_the_lagging_topic_arriving_releases_the_sample_at_once() -> None:
     assert g.waits == 1
 
 
-def test_without_coherence_or_with_the_view_off_nothing_waits() -> None:
+def test_without_coherence_nothing_waits_and_with_the_grid_off_nothing_is_taken() -> None:
     g = SampleGate(PERIOD, coherent=False)
     assert not g.hold(120 * MS, [100 * MS], 0) and g.waits == 0
     assert g.take(120 * MS)
     off = SampleGate(0, coherent=True)
-    assert not off.take(120 * MS)
+    assert not off.take(120 * MS) and off.last_ns == -1
 
 
 def test_stamps_that_go_back_restart_the_stream() -> None:

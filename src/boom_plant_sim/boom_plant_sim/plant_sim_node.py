@@ -44,7 +44,7 @@ from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
 from boom_sensors.ros_params import ParameterError, declare_schema, init_ros
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher, flush_views
+from boom_sensors.ros_view import ViewedPublisher, flush_context_views, flush_views
 from boom_sensors.schema import Param, Schema, greater_than
 
 from .lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
@@ -406,7 +406,9 @@ class PlantSimNode(Node):
 
     def _end(self) -> None:
         self.finished = True
-        flush_views(self)  # the run's last samples reach the live view now
+        # the run's last samples reach the live view now: the plant's, and those of the nodes
+        # in this process, which get no more samples once the plant has stopped
+        flush_context_views(self.context)
         self._publish_status("run finished")
         out = self.values["metrics_out"]
         if out:

@@ -22,11 +22,11 @@ VIEW_SUFFIX = "/view"
 """Name of a topic's decimated copy: ``/boom/roll`` -> ``/boom/roll/view``."""
 
 VIEW_BATCH_S = 0.2
-"""Stamp time one batch of a copy covers (s): 10 samples at 50 Hz. What a view sample costs the
-control loop is the number of messages, not their size (docs/LIVE_VIEW.md, ninth session: a view
-sent 450 messages a second cost the loop about +13 us per period, one sent 35 cost nothing
-measurable); at 0.2 s the seven copies are 35 messages a second, and the view shows a batch
-0.2 to 0.3 s after its first sample, still live to the eye."""
+"""Stamp time one batch of a copy covers (s): 10 samples at 50 Hz. Each message the view is sent
+costs the publishing loop (docs/LIVE_VIEW.md, tenth session: the 50 Hz copies one sample a
+message, 350 a second, cost +26 us per period, batched, 35 a second, +16 us in the same runs;
+most of the rest is the nodes' own work for the samples). At 0.2 s the view gets a batch 0.2 to
+0.3 s after its first sample, and its logging thread's batch adds up to 0.5 s: live to the eye."""
 
 
 def view_rate_param(what: str) -> Param:

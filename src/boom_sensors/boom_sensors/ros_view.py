@@ -5,18 +5,19 @@ reader of a 2 kHz topic in another process costs the publishing node about 9 µs
 and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
 publishes a topic the view shows also publishes a copy of it, decimated by stamp time
 (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to ``view_rate_hz``
-(the 100 Hz controller status and platform motion too: the view logs at 50 Hz). What the copy
-costs the loop is the number of messages it takes (ninth session, docs/LIVE_VIEW.md), so the
-samples go out in batches: each due message is serialized (4 to 6 µs, the snapshot of a message
-that the node may reuse) and collected, and one boom_msgs/ViewBatch per VIEW_BATCH_S of stamp
-time (boom_sensors.decimation.BlockBatcher) carries them, 5 messages a second per copy instead
-of 50. The copy is sent only while something subscribes to it; that check runs at the
+(the 100 Hz controller status and platform motion too: the view logs at 50 Hz). Each message a
+copy sends costs the loop (docs/LIVE_VIEW.md, tenth session), so the samples go out in batches:
+each due message is serialized (12 to 30 µs in the graph, from cold caches; the snapshot of a
+message that the node may reuse) and collected, and one boom_msgs/ViewBatch per VIEW_BATCH_S of
+stamp time (boom_sensors.decimation.BlockBatcher) carries them, 5 messages a second per copy
+instead of 50. The copy is sent only while something subscribes to it; that check runs at the
 decimated rate. A graph without a view pays the stamp read and the grid test per message:
 0.5 µs per publication measured (0.87 against 0.39 µs for a bare publish call on a stand-in
 publisher, timeit), 5 to 6 publications per period. A state change that must reach the view
 although its stamp lies in an interval already sent (the valve driver's last 0 V on stop or
 disable, the controller's hold or re-engage) is forced: it is added and its batch sent at
-once. A node's pending batch goes out when it is destroyed (`flush_views`), so a view that
+once. A node's pending batch goes out when it is destroyed (`flush_views`), and the plant sends
+those of every node in its process when the run ends (`flush_context_views`), so a view that
 outlives the graph gets the end of the run.
 """
 
@@ -37,8 +38,8 @@ from . import ros_intra as _intra
 from .decimation import VIEW_BATCH_S, VIEW_SUFFIX, BlockBatcher, GridDecimator, period_ns_of
 from .stamp_pairing import stamp_ns
 
-__all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher", "batch_message", "flush_views",
-           "type_name"]
+__all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher", "batch_message",
+           "flush_context_views", "flush_views", "type_name"]
 
 VIEW_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
                       history=QoSHistoryPolicy.KEEP_LAST, depth=4,
@@ -76,6 +77,16 @@ def flush_views(node: Any) -> None:
             pub.flush()
 
 
+def flush_context_views(context: Any) -> None:
+    """`flush_views` for every node of ``context``.
+
+    The plant calls it at the run's end: in one process the chain's nodes get no more samples
+    once the plant has stopped.
+    """
+    for node in [n for n in list(_VIEWED) if getattr(n, "context", None) is context]:
+        flush_views(node)
+
+
 class ViewedPublisher:
     """A publisher of ``topic`` plus its decimated, batched copy on ``topic/view``.
 
@@ -109,8 +120,11 @@ class ViewedPublisher:
         _VIEWED.setdefault(node, []).append(self)
 
     def set_view_rate(self, view_rate_hz: float) -> None:
-        """Change the copy's rate (a parameter set)."""
-        self._grid.period_ns = period_ns_of(view_rate_hz)
+        """Change the copy's rate (a parameter set); a batch begun at the old rate is sent."""
+        period = period_ns_of(view_rate_hz)
+        if period != self._grid.period_ns:
+            self.flush()
+            self._grid.period_ns = period
 
     def view_due(self, stamp_ns: int) -> bool:
         """Whether a message stamped ``stamp_ns`` goes to the view (due and subscribed)."""
@@ -133,7 +147,7 @@ class ViewedPublisher:
     def flush(self) -> None:
         """Send the pending batch now (the node's end: `flush_views`)."""
         stamp, raws = self._batcher.take()
-        if raws and self.view.get_subscription_count() > 0:
+        if raws and self._grid.period_ns and self.view.get_subscription_count() > 0:
             self._send_batch(stamp, raws)
 
     def _send_batch(self, stamp: int, raws: list[bytes]) -> None:

@@ -104,8 +104,9 @@ SCHEMA = Schema(
               unit="Hz", min=0.01, max=1000.0),
         Param("poll_hz", 10.0, "polls per second of wall time when reading the batched "
               "/view copies (decimated): each poll takes every batch that came; at 10 Hz a "
-              "batch (0.2 s of stamp time) is on screen 0.2 to 0.3 s after its first sample "
-              "(the poll of the topics themselves, decimated = false, runs at 2 x rate_hz)",
+              "batch (0.2 s of stamp time) is taken 0.2 to 0.3 s after its first sample, and "
+              "batch_size adds up to 0.5 s before rerun shows it (the poll of the topics "
+              "themselves, decimated = false, runs at 2 x rate_hz)",
               unit="Hz", min=1.0, max=1000.0),
         Param("queue_size", 256, "bound of the queue to the logging thread; a sample offered "
               "to a full queue is dropped and counted", min=1, max=1_000_000),
