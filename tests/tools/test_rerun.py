@@ -430,11 +430,15 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
     """The whole graph in lockstep with the view in its process: the plant's trace is the one
     without the view (bit for bit), and the recording holds the graph's entities up to the
     run's last sample (the plant sends every node's pending batch when the run ends)."""
+    import gc
+    import weakref
+
     from boom_plant_sim.ros_graph import Graph
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
     traces, counters = [], {}
     reader_counts: list[dict[str, int]] = []
+    plants = []  # weak: a closed graph's nodes must be freed (the copies' registry is weak)
     for with_view in (False, True):
         graph = Graph(ROOT / "config", {"controller": {"controller": "arc"},
                                         "plant_sim": {"scenario": str(TC1), "duration_s": 0.5}},
@@ -481,6 +485,10 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
             if view is not None:
                 view.destroy_node()
             graph.close()
+        plants.append(weakref.ref(graph.plant))
+    del graph, plant, n, vps, view
+    gc.collect()
+    assert [p() for p in plants] == [None, None]
     assert traces[0] == traces[1] and len(traces[0]) == 1000
     assert reader_counts[0] == reader_counts[1]  # the view added no reader to these
     assert reader_counts[0]["/sim/truth"] == 0  # so the plant built no full-rate truth

@@ -49,8 +49,14 @@ resend by the control node's DDS threads. Keep the last 4: a stamp jump or a for
 sends two batches back to back. A reliable subscription does not match it (``ros2 topic echo``
 adapts to the publisher)."""
 
-_VIEWED: weakref.WeakKeyDictionary[Any, list[ViewedPublisher]] = weakref.WeakKeyDictionary()
-"""Node -> its ViewedPublishers (flush_views)."""
+_VIEWED: list[weakref.ref[ViewedPublisher]] = []
+"""Every ViewedPublisher alive (flush_views). Weak: a publisher lives as long as its node keeps
+it (a registry keyed by node would keep the nodes alive through the in-process bus)."""
+
+
+def _alive() -> list[ViewedPublisher]:
+    _VIEWED[:] = [r for r in _VIEWED if r() is not None]
+    return [p for r in _VIEWED if (p := r()) is not None]
 
 
 def type_name(msg_type: Any) -> str:
@@ -72,9 +78,10 @@ def flush_views(node: Any) -> None:
     Best effort: after Ctrl-C the context may be gone, and a view copy must never stop a
     node's teardown, so a failed send is dropped.
     """
-    for pub in _VIEWED.get(node, ()):
-        with contextlib.suppress(Exception):  # the context is shut down: nothing to send to
-            pub.flush()
+    for pub in _alive():
+        if pub._node() is node:
+            with contextlib.suppress(Exception):  # the context is shut down: nothing to send
+                pub.flush()
 
 
 def flush_context_views(context: Any) -> None:
@@ -83,7 +90,8 @@ def flush_context_views(context: Any) -> None:
     The plant calls it at the run's end: in one process the chain's nodes get no more samples
     once the plant has stopped.
     """
-    for node in [n for n in list(_VIEWED) if getattr(n, "context", None) is context]:
+    for node in {id(n): n for p in _alive() if p._context is context
+                 and (n := p._node()) is not None}.values():
         flush_views(node)
 
 
@@ -117,7 +125,9 @@ class ViewedPublisher:
         """Samples sent on the view topic (in batches)."""
         self.view_batches = 0
         """Batches published on the view topic."""
-        _VIEWED.setdefault(node, []).append(self)
+        self._node = weakref.ref(node)
+        self._context = getattr(node, "context", None)
+        _VIEWED.append(weakref.ref(self))
 
     def set_view_rate(self, view_rate_hz: float) -> None:
         """Change the copy's rate (a parameter set); a batch begun at the old rate is sent."""
