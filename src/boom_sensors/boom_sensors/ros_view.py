@@ -78,10 +78,7 @@ def flush_views(node: Any) -> None:
     Best effort: after Ctrl-C the context may be gone, and a view copy must never stop a
     node's teardown, so a failed send is dropped.
     """
-    for pub in _alive():
-        if pub._node() is node:
-            with contextlib.suppress(Exception):  # the context is shut down: nothing to send
-                pub.flush()
+    _flush([p for p in _alive() if p._node() is node])
 
 
 def flush_context_views(context: Any) -> None:
@@ -90,9 +87,13 @@ def flush_context_views(context: Any) -> None:
     The plant calls it at the run's end: in one process the chain's nodes get no more samples
     once the plant has stopped.
     """
-    for node in {id(n): n for p in _alive() if p._context is context
-                 and (n := p._node()) is not None}.values():
-        flush_views(node)
+    _flush([p for p in _alive() if p._context is context])
+
+
+def _flush(pubs: list[ViewedPublisher]) -> None:
+    for pub in pubs:
+        with contextlib.suppress(Exception):  # the context is shut down: nothing to send
+            pub.flush()
 
 
 class ViewedPublisher:
