@@ -103,8 +103,9 @@ MESSAGES: dict[str, dict[str, str]] = {
     "ViewBatch": {
         "header": "std_msgs/Header",
         "msg_type": "string",
-        "sizes": "sequence<uint32>",
-        "data": "sequence<uint8>",
+        "fields": "sequence<string>",
+        "stamps_ns": "sequence<int64>",
+        "values": "sequence<double>",
     },
 }
 

@@ -6,14 +6,16 @@ The whole graph in lockstep in this process (one EventsExecutor, the in-process 
 test 1 with the ARC), once without a reader of the copies and once with an idle one: a node in
 the same context subscribing every ``<topic>/view`` (boom_msgs/ViewBatch, best effort, keep
 last 64) that no executor spins, so it costs the graph nothing but its being matched. The two
-alternate within each round (the order swapped every round). With a reader the nodes build
-the 50 Hz samples (the status and the platform motion too, which nobody else reads here),
-serialize them and publish one batch per 0.2 s of stamp time. Printed per run: periods per
-second, the executor thread's CPU per period, batches sent and M_e; then the medians and
-their difference, and, from one more run with a reader, where the time goes: the copy path
-(``ViewedPublisher.publish_view``, which includes ``_send_batch``), the batch sends alone and
-the controller's status (``ControllerNode._status``: called at 100 Hz, it builds the message
-only for the 50 Hz copy, and its own copy step is in the copy path's figure as well), each
+alternate within each round (the order swapped every round). With a reader the nodes take the
+50 Hz samples' numbers (boom_sensors.decimation.VIEW_FIELDS: read from the messages they
+publish anyway, or, for the status, the platform motion and the truth, which nobody else reads
+here, given without building a message) and publish one batch per 0.2 s of stamp time.
+Printed per run: periods per second, the executor thread's CPU per period, batches sent and
+M_e; then the medians and their difference, and, from one more run with a reader, where the
+time goes: the copy path (``ViewedPublisher.add_view``, every sample, which includes
+``_send_batch``), the batch sends alone, the controller's status (``ControllerNode._status``,
+100 Hz: the supervisor's status and the copy's θ̂) and the plant's platform motion
+(``PlantSimNode._publish_platform``, 100 Hz: five platform signals sampled for the copy), each
 timed per call with ``time.perf_counter`` around the method (a wrapper adds about 0.3 us a
 call).
 
@@ -128,10 +130,12 @@ def main(argv: list[str] | None = None) -> int:
           f"cost {med[True][1] - med[False][1]:+.1f} us per period "
           f"(periods/s ratio {med[True][0] / med[False][0]:.3f})", flush=True)
     from boom_arc_controller.controller_node import ControllerNode
+    from boom_plant_sim.plant_sim_node import PlantSimNode
     from boom_sensors.ros_view import ViewedPublisher
 
-    split = timed([(ViewedPublisher, "publish_view"), (ViewedPublisher, "_send_batch"),
-                   (ControllerNode, "_status")], args.duration_s)
+    split = timed([(ViewedPublisher, "add_view"), (ViewedPublisher, "_send_batch"),
+                   (ControllerNode, "_status"), (PlantSimNode, "_publish_platform")],
+                  args.duration_s)
     print("where it goes (one more run with the reader, per call and per period):")
     for name, (calls, s_per_period) in sorted(split.items()):
         per_call_us = 1e6 * s_per_period * res[True][0]["periods"] / max(calls, 1)

@@ -351,26 +351,20 @@ def test_bad_setpoint_is_rejected_counted_and_nulls_the_valve(bad: dict[str, Any
 
 
 def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None:
-    """The live view's /boom/controller/status/view carries the first status of each 20 ms of
-    stamp time (boom_sensors.ros_view, 50 Hz, in batches of 0.2 s); a hold that starts inside
-    an interval already sent goes onto it as well and its batch at once (force_view), so the
-    view shows the hold when it happens, not at the block's end (0.2 s)."""
+    """The live view's /boom/controller/status/view carries θ̂ of the first status of each
+    20 ms of stamp time (boom_sensors.ros_view, 50 Hz, in batches of 0.2 s); a hold that
+    starts inside an interval already sent goes onto it as well and its batch at once
+    (force_view), so the view shows the hold when it happens, not at the block's end (0.2 s)."""
     from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
-    from rclpy.serialization import deserialize_message
 
     from boom_msgs.msg import ViewBatch
-    from boom_sensors.decimation import split_batch
 
     b = Bench(with_setpoint=False)
-    copies: list[ControllerStatus] = []
+    batches: list[ViewBatch] = []
     # best effort as the copy, but a deep queue: no copy may be overwritten before the take
     qos = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
                      history=QoSHistoryPolicy.KEEP_LAST, depth=50)
-    def unbatch(batch: ViewBatch) -> None:
-        copies.extend(deserialize_message(raw, ControllerStatus)
-                      for raw in split_batch(batch.sizes, batch.data.tobytes()))
-
-    b.io.create_subscription(ViewBatch, "/boom/controller/status/view", unbatch, qos)
+    b.io.create_subscription(ViewBatch, "/boom/controller/status/view", batches.append, qos)
     try:
         assert b.spin_until(lambda: b.controller.pub_status.view.get_subscription_count() == 1)
         hold_ns = 50 * DT_NS  # 25 ms: the interval 20-40 ms had its copy at about 20 ms
@@ -379,11 +373,14 @@ def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None
             sp.header.frame_id = "boom_cylinder"
             b.period(k * DT_NS, setpoint=sp)
         assert b.controller.hold.holding
-        assert b.spin_until(lambda: any(c.holding for c in copies))
-        first = next(c for c in copies if c.holding)
-        assert _ns(first.header.stamp) == hold_ns
-        before = [_ns(c.header.stamp) for c in copies if not c.holding]
-        assert any(20_000_000 <= t < hold_ns for t in before), before  # that interval was sent
+        assert b.spin_until(lambda: any(hold_ns in x.stamps_ns for x in batches))
+        stamps = [t for x in batches for t in x.stamps_ns]
+        assert any(20_000_000 <= t < hold_ns for t in stamps), stamps  # that interval was sent
+        assert stamps[-1] == hold_ns  # the hold ended its batch (the block runs to 0.2 s)
+        x = batches[-1]
+        assert x.fields == [f"theta_hat[{i}]" for i in range(4)]
+        theta = b.controller.supervisor.status()["theta_hat"]
+        assert list(x.values[-4:]) == [float(v) for v in theta]  # the ARC's θ̂ at the hold
     finally:
         b.close()
 

@@ -11,10 +11,9 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 
 from boom_msgs.msg import RollEstimate, ViewBatch
-from boom_sensors.decimation import split_batch
+from boom_sensors.decimation import VIEW_FIELDS, field_reader
 from boom_sensors.ros_qos import PUBLISH_QOS
 from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, flush_views
 
@@ -55,17 +54,18 @@ def _ns(t: Time) -> int:
 
 
 def _msg(stamp_ns: int) -> RollEstimate:
-    m = RollEstimate()
+    """A roll estimate whose roll (rad) is its stamp (s), so a copy's values show its source."""
+    m = RollEstimate(roll_rad=stamp_ns * 1e-9, roll_rate_rad_s=1.0)
     m.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
     return m
 
 
 def _samples(batch: ViewBatch) -> list[int]:
-    """Stamps (ns) of a batch's samples, which must be serialized RollEstimates."""
-    assert batch.msg_type == "boom_msgs/msg/RollEstimate"
-    msgs = [deserialize_message(raw, RollEstimate)
-            for raw in split_batch(batch.sizes, batch.data.tobytes())]
-    return [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+    """Stamps (ns) of a batch's samples, which must be the roll of RollEstimates (_msg)."""
+    assert batch.msg_type == "boom_msgs/msg/RollEstimate" and batch.fields == ["roll_rad"]
+    stamps = list(batch.stamps_ns)
+    assert list(batch.values) == [t * 1e-9 for t in stamps]
+    return stamps
 
 
 def test_copy_goes_out_by_stamp_time_in_batches_and_only_while_subscribed() -> None:
@@ -138,8 +138,9 @@ def test_a_reader_that_left_gets_no_old_samples_when_it_comes_back() -> None:
 
 
 def test_a_costly_message_is_built_only_for_a_reader_or_a_due_copy() -> None:
-    """wanted/send (the 100 Hz status and platform motion): nothing to build while nobody
-    reads the topic and no copy is due; the copy's grid and forcing as for publish."""
+    """wanted/add_view (the 100 Hz status and platform motion, the truth): nothing to build
+    while nobody reads the topic and no copy is due; the copy gets numbers, not a message;
+    its grid and forcing as for publish."""
     node = FakeNode()
     pub = ViewedPublisher(node, RollEstimate, "/platform/motion", PUBLISH_QOS, 50.0,
                           intra=False)
@@ -147,18 +148,23 @@ def test_a_costly_message_is_built_only_for_a_reader_or_a_due_copy() -> None:
     assert pub.wanted(0) == (False, False)  # nobody: the node builds nothing
     full.readers = 1
     assert pub.wanted(10_000_000) == (True, False)
-    pub.send(_msg(10_000_000), True, False)
-    assert len(full.sent) == 1 and view.sent == []
     view.readers = 1
     assert pub.wanted(20_000_000) == (True, True)  # the first of its 20 ms interval
-    pub.send(_msg(20_000_000), True, True)
+    pub.add_view(20_000_000, [20_000_000 * 1e-9])
     assert pub.wanted(30_000_000) == (True, False)  # that interval was sent
     assert pub.wanted(30_000_000, force_view=True) == (True, True)  # a hold: forced
     full.readers = 0
-    assert pub.wanted(40_000_000) == (False, True)  # only the view: built for the copy
-    assert len(full.sent) == 2 and pub._batcher.pending == 1 and view.sent == []
-    pub.send(_msg(30_000_000), False, True, force_view=True)  # the hold: its batch at once
-    assert pub.view_sent == 2 and len(view.sent) == 1
+    assert pub.wanted(40_000_000) == (False, True)  # only the view: numbers, no message
+    assert pub._batcher.pending == 1 and view.sent == []
+    pub.add_view(30_000_000, {"roll_rad": 30_000_000 * 1e-9, "other": 5.0},
+                 force_view=True)  # by name
+    assert pub.view_sent == 2 and [_samples(b) for b in view.sent] == [[20_000_000,
+                                                                        30_000_000]]
+    with pytest.raises(KeyError, match="roll_rad"):
+        pub.add_view(50_000_000, {"roll": 0.05})
+    with pytest.raises(ValueError, match="2 values; this copy's samples have 1"):
+        pub.add_view(50_000_000, [0.05, 0.0])
+    assert pub._batcher.pending == 0 and pub.view_sent == 2
 
 
 NODES: dict[str, tuple[str, str, dict[str, Any], tuple[str, ...]]] = {
@@ -230,3 +236,19 @@ def test_a_remapped_topic_sends_its_copy_beside_its_own_name(ctx: Context) -> No
         assert pub.view.topic_name == "/boom/controller_standby/status/view"
     finally:
         node.destroy_node()
+
+
+def test_every_view_field_is_a_float64_field_of_its_message() -> None:
+    """The copies' columns (VIEW_FIELDS) exist in the generated messages: a renamed field
+    fails here, not in the view."""
+    for type_name, fields in VIEW_FIELDS.items():
+        pkg, _, name = type_name.split("/")
+        cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+        types = cls.get_fields_and_field_types()
+        for f in fields:
+            kind = types.get(f.split("[", 1)[0], "")
+            ok = (kind.startswith(("sequence<double>", "double[")) if "[" in f
+                  else kind == "double")
+            assert ok, (type_name, f, kind)
+        values = field_reader(fields)(cls())
+        assert len(values) == len(fields)

@@ -4,6 +4,7 @@ the node decimates and hands off without blocking, bad parameters stop it with o
 from __future__ import annotations
 
 import re
+from array import array
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -15,13 +16,12 @@ import yaml
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 
 from boom_msgs.msg import CylinderSetpoint, PlantTruth, PlatformMotion, ViewBatch
 from boom_plant_sim.plant_sim_node import stamp_of, time_msg
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.simulate import simulate
-from boom_sensors.decimation import GridDecimator, period_ns_of
+from boom_sensors.decimation import VIEW_FIELDS, GridDecimator, field_reader, period_ns_of
 from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, batch_message, type_name
 from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import (
@@ -170,10 +170,19 @@ def ctx(monkeypatch: pytest.MonkeyPatch) -> Iterator[Context]:
 NS = 500_000  # 0.5 ms period in ns
 
 
+def _batch(msgs: Sequence[Any]) -> ViewBatch:
+    """``msgs`` as one ViewBatch: their view fields, the way a node's ViewedPublisher sends
+    its copy."""
+    name = type_name(type(msgs[0]))
+    read = field_reader(VIEW_FIELDS[name])
+    return batch_message(name, list(VIEW_FIELDS[name]),
+                         array("q", [stamp_of(m.header.stamp) for m in msgs]),
+                         array("d", [x for m in msgs for x in read(m)]))
+
+
 def _send_batch(pub: Any, msgs: Sequence[Any]) -> None:
-    """Publish ``msgs`` as one ViewBatch, the way a node's ViewedPublisher sends its copy."""
-    pub.publish(batch_message(type_name(type(msgs[0])), stamp_of(msgs[-1].header.stamp),
-                              [serialize_message(m) for m in msgs]))
+    """Publish ``msgs`` as one ViewBatch (_batch)."""
+    pub.publish(_batch(msgs))
 
 
 def _poll_until(view: RerunViewNode, stamps: dict[str, float]) -> int:
@@ -293,9 +302,7 @@ def _setpoint(position_m: float, t_s: float) -> CylinderSetpoint:
 def _feed(view: RerunViewNode, topic: str, msgs: Sequence[Any]) -> None:
     """Hand ``msgs`` to the view as one batch of ``topic``'s copy, without DDS: as if the
     last poll had taken it (deterministic order across topics)."""
-    view._receive(topic, batch_message(type_name(type(msgs[0])),
-                                       stamp_of(msgs[-1].header.stamp),
-                                       [serialize_message(m) for m in msgs]))
+    view._receive(topic, _batch(msgs))
 
 
 def test_a_due_sample_waits_for_the_other_topics_of_its_stamp(ctx: Context,
@@ -500,3 +507,10 @@ def test_view_beside_the_lockstep_graph_leaves_the_run_unchanged(
     assert {"series/roll/to_target_rad", "series/roll/measured_rad", "series/valve/applied_v",
             "series/load/pressure_pa", "series/cylinder/setpoint_m", "world/boom"} <= set(data)
     assert data["series/cylinder/setpoint_m"]["sim_time"][-1] == pytest.approx(0.48)
+    # the values are the plant's and the controller's own (numbers by field, not messages)
+    roll = data["series/roll/to_target_rad"]
+    assert len(roll["sim_time"]) == copies[0]
+    assert all(v == [traces[1][round(t_s / 0.0005)]]
+               for t_s, v in zip(roll["sim_time"], roll["Scalars:scalars"], strict=True))
+    theta = [v[0] for v in data["series/theta_hat/theta1"]["Scalars:scalars"]]
+    assert len(theta) == copies[0] and all(np.isfinite(theta))  # the ARC's θ̂

@@ -26,6 +26,7 @@ of the clock restarts θ̂, the integrator and the observer, is logged and count
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 from collections.abc import Mapping
@@ -164,6 +165,8 @@ FOLLOWED = frozenset(p.name for p in SCHEMA.params if not p.read_only)
 SETPOINT, STATE = 0, 1
 _MODES = {"active": ControllerStatus.MODE_ACTIVE, "hold": ControllerStatus.MODE_HOLD,
           "monitor": ControllerStatus.MODE_MONITOR}
+_NO_THETA = (math.nan,) * 4
+"""θ̂ on the view's copy of a controller without one (PI, passive): NaN, shown as a gap."""
 
 
 def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
@@ -396,12 +399,20 @@ class ControllerNode(Node):
         """Publish the status; ``force_view``: a hold or re-engage, also on the view's copy.
 
         Built only when someone listens: with the plant's platform motion, which does the
-        same, about 5 us a period saved when nobody does (lockstep A/B, docs/GRAPH.md).
+        same, about 5 us a period saved when nobody does (lockstep A/B, docs/GRAPH.md). The
+        view's copy gets θ̂ only (boom_sensors.decimation.VIEW_FIELDS), without a message.
         """
-        full, view = self.pub_status.wanted(time_ns(stamp), force_view)
+        ns = time_ns(stamp)
+        full, view = self.pub_status.wanted(ns, force_view)
         if not (full or view):
             return
         st = self.supervisor.status()
+        if view:
+            theta = st.get("theta_hat", ())
+            self.pub_status.add_view(ns, [float(x) for x in theta] if len(theta) == 4
+                                     else _NO_THETA, force_view)
+        if not full:
+            return
         h = self.hold
         msg = ControllerStatus()
         msg.header.stamp = stamp
@@ -414,7 +425,7 @@ class ControllerNode(Node):
         msg.control_v = float(self.stage.shadow_v)
         msg.holding = h.holding
         msg.hold_reason = h.reason
-        self.pub_status.send(msg, full, view, force_view)
+        self.pub_status.full.publish(msg)
 
     def _diagnostics(self, stamp: Any) -> None:
         level, message, values = guard_report(self.hold, self.counters, self.time_jumps, {

@@ -1,16 +1,20 @@
-# A batch of one topic's messages for the live view: what a node sends on <topic>/view
-# (boom_sensors.ros_view). Each sample is one message of the topic, decimated by stamp time,
-# CDR-serialized with its 4-byte encapsulation header (as rclpy.serialization.serialize_message
-# writes it); the samples lie back to back in stamp order. A batch covers one block of stamp
-# time (VIEW_BATCH_S of boom_sensors.decimation, 0.2 s); a state change the view must show is
-# sent at once.
+# A batch of one topic's samples for the live view: what a node sends on <topic>/view
+# (boom_sensors.ros_view). A sample is not the message but the numbers of it that the view
+# shows (boom_sensors.decimation.VIEW_FIELDS), with the message's header stamp; the samples are
+# decimated by stamp time and lie in stamp order. A batch covers one block of stamp time
+# (VIEW_BATCH_S of boom_sensors.decimation, 0.2 s); a state change the view must show is sent
+# at once.
 std_msgs/Header header
 
-# Type of the samples, e.g. "boom_msgs/msg/RollEstimate".
+# Type of the topic's messages the samples were taken from, e.g. "boom_msgs/msg/RollEstimate".
 string msg_type
 
-# Byte length of each sample in data, in order.
-uint32[] sizes
+# The columns: field names of that type, "name[i]" for element i of an array field
+# (NaN when the array was shorter).
+string[] fields
 
-# The samples' CDR bytes, back to back.
-uint8[] data
+# Header stamp of each sample, ns since the epoch of the graph's clock.
+int64[] stamps_ns
+
+# The samples' values in the fields' units (SI), row by row: len(stamps_ns) x len(fields).
+float64[] values

@@ -238,25 +238,35 @@ class PlantSimNode(Node):
         state.load_pressure_pa = m.pressure_a_meas_pa - m.pressure_b_meas_pa
         if m.state_sent:  # stop_state: the cylinder state stops
             self.pub_state.publish(state)
-        # only when someone listens, as /sim/truth: building it (five platform signals sampled)
-        # and the controller's status at 100 Hz cost the loop about 5 us a period together
-        # (lockstep A/B, docs/GRAPH.md)
-        full, view = (self.pub_platform.wanted(self._stamp_ns)
-                      if m.k % self.values["platform_every"] == 0 else (False, False))
-        if full or view:
-            pm = PlatformMotion()
+        if m.k % self.values["platform_every"] == 0:
+            self._publish_platform(m, t, stamp)
+        self._wait.sent(time.perf_counter())
+
+    def _publish_platform(self, m: Any, t: float, stamp: Time) -> None:
+        """Period k's platform motion, only when someone listens, as /sim/truth.
+
+        Building it (five platform signals sampled) and the controller's status at 100 Hz
+        cost the loop about 5 us a period together (lockstep A/B, docs/GRAPH.md); the view's
+        copy gets the numbers without a message.
+        """
+        full, view = self.pub_platform.wanted(self._stamp_ns)
+        if not (full or view):
+            return
+        tt = np.array([t])
+        plat = self.scenario.platform
+        dofs = {"roll_rad": float(m.platform_roll_rad),
+                "pitch_rad": float(plat.pitch.sample(tt)[0][0]),
+                "yaw_rad": float(plat.yaw.sample(tt)[0][0]),
+                "surge_m": float(plat.surge.sample(tt)[0][0]),
+                "sway_m": float(plat.sway.sample(tt)[0][0]),
+                "heave_m": float(plat.heave.sample(tt)[0][0])}
+        if view:
+            self.pub_platform.add_view(self._stamp_ns, dofs)
+        if full:
+            pm = PlatformMotion(**dofs)
             pm.header.stamp = stamp
             pm.header.frame_id = "platform"
-            tt = np.array([t])
-            plat = self.scenario.platform
-            pm.roll_rad = float(m.platform_roll_rad)
-            pm.pitch_rad = float(plat.pitch.sample(tt)[0][0])
-            pm.yaw_rad = float(plat.yaw.sample(tt)[0][0])
-            pm.surge_m = float(plat.surge.sample(tt)[0][0])
-            pm.sway_m = float(plat.sway.sample(tt)[0][0])
-            pm.heave_m = float(plat.heave.sample(tt)[0][0])
-            self.pub_platform.send(pm, full, view)
-        self._wait.sent(time.perf_counter())
+            self.pub_platform.full.publish(pm)
 
     def _republish(self) -> None:
         """Send period k's sample again, unchanged (start-up handshake)."""
@@ -297,8 +307,12 @@ class PlantSimNode(Node):
         # and publishing it costs ~2 % of a period
         full = (m.k % self.values["truth_every"] == 0
                 and self.pub_truth.get_subscription_count() > 0)
-        view = self.pub_truth.view_due(self._stamp_ns)
-        if full or view:
+        if self.pub_truth.view_due(self._stamp_ns):  # the view's numbers: no message
+            self.pub_truth.add_view(self._stamp_ns, {
+                "roll_to_target_rad": m.roll_to_target_rad, "boom_roll_rad": m.boom_roll_rad,
+                "target_roll_rad": m.target_roll_rad, "stroke_m": m.stroke_m,
+                "load_force_n": force, "valve_voltage_v": u_now})
+        if full:
             tr = PlantTruth()
             tr.header.stamp = self._stamp  # m is the current sample: its stamp
             tr.step = m.k
@@ -310,10 +324,7 @@ class PlantSimNode(Node):
             tr.velocity_m_s = m.velocity_m_s
             tr.load_force_n = force
             tr.valve_voltage_v = u_now
-            if full:
-                self.pub_truth.full.publish(tr)
-            if view:
-                self.pub_truth.publish_view(tr)
+            self.pub_truth.full.publish(tr)
 
     # --- lockstep
     def _on_applied(self, msg: ValveCommand) -> None:

@@ -1,24 +1,26 @@
 """Publishers with a decimated, batched copy on ``<topic>/view`` for the live view.
 
 The live view (boom_tools rerun_view, docs/LIVE_VIEW.md) must not slow the control loop. A
-reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message
-and its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
+reader of a 2 kHz topic in another process costs the publishing node about 9 µs per message and
+its executor more (measured in docs/LIVE_VIEW.md), so the view reads none: each node that
 publishes a topic the view shows also publishes a copy of it, decimated by stamp time
 (boom_sensors.decimation.GridDecimator, one absolute grid for all nodes) to ``view_rate_hz``
-(the 100 Hz controller status and platform motion too: the view logs at 50 Hz). Each message a
-copy sends costs the loop (docs/LIVE_VIEW.md, tenth session), so the samples go out in batches:
-each due message is serialized (12 to 30 µs in the graph, from cold caches; the snapshot of a
-message that the node may reuse) and collected, and one boom_msgs/ViewBatch per VIEW_BATCH_S of
-stamp time (boom_sensors.decimation.BlockBatcher) carries them, 5 messages a second per copy
-instead of 50. The copy is sent only while something subscribes to it; that check runs at the
-decimated rate. A graph without a view pays the stamp read and the grid test per message:
-0.5 µs per publication measured (0.87 against 0.39 µs for a bare publish call on a stand-in
-publisher, timeit), 5 to 6 publications per period. A state change that must reach the view
-although its stamp lies in an interval already sent (the valve driver's last 0 V on stop or
-disable, the controller's hold or re-engage) is forced: it is added and its batch sent at
-once. A node's pending batch goes out when it is destroyed (`flush_views`), and the plant sends
-those of every node in its process when the run ends (`flush_context_views`), so a view that
-outlives the graph gets the end of the run.
+(the 100 Hz controller status and platform motion too: the view logs at 50 Hz). A copy carries
+only the numbers the view shows of each message (boom_sensors.decimation.VIEW_FIELDS, read from
+the message, or given by a node that has them without building one), not the message: building
+a status, platform or truth message for the view and serializing every sample (12 to 30 µs in
+the graph, from cold caches) cost the loop (docs/LIVE_VIEW.md, eleventh session). The samples
+go out in batches: one boom_msgs/ViewBatch (the stamps and a float64 matrix) per VIEW_BATCH_S
+of stamp time (boom_sensors.decimation.BlockBatcher), 5 messages a second per copy instead of
+50, since each message sent costs the loop too (tenth session). The copy is sent only while
+something subscribes to it; that check runs at the decimated rate. A graph without a view pays
+the stamp read and the grid test per message: 0.5 µs per publication measured (0.87 against
+0.39 µs for a bare publish call on a stand-in publisher, timeit), 5 to 6 publications per
+period. A state change that must reach the view although its stamp lies in an interval already
+sent (the valve driver's last 0 V on stop or disable, the controller's hold or re-engage) is
+forced: it is added and its batch sent at once. A node's pending batch goes out when it is
+destroyed (`flush_views`), and the plant sends those of every node in its process when the run
+ends (`flush_context_views`), so a view that outlives the graph gets the end of the run.
 """
 
 from __future__ import annotations
@@ -26,16 +28,25 @@ from __future__ import annotations
 import contextlib
 import weakref
 from array import array
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
-from rclpy.serialization import serialize_message
 
 from boom_msgs.msg import ViewBatch
 
 from . import ros_intra as _intra
-from .decimation import VIEW_BATCH_S, VIEW_SUFFIX, BlockBatcher, GridDecimator, period_ns_of
+from .decimation import (
+    VIEW_BATCH_S,
+    VIEW_FIELDS,
+    VIEW_SUFFIX,
+    Batch,
+    BlockBatcher,
+    GridDecimator,
+    field_reader,
+    period_ns_of,
+)
 from .stamp_pairing import stamp_ns
 
 __all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher", "batch_message",
@@ -64,11 +75,16 @@ def type_name(msg_type: Any) -> str:
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
 
-def batch_message(msg_type: str, stamp_ns_: int, raws: list[bytes]) -> ViewBatch:
-    """A ViewBatch of serialized samples of type ``msg_type``, stamped ``stamp_ns_``."""
-    out = ViewBatch(msg_type=msg_type, sizes=array("I", [len(r) for r in raws]),
-                    data=array("B", b"".join(raws)))  # arrays: no per-element check
-    out.header.stamp = Time(sec=stamp_ns_ // 1_000_000_000, nanosec=stamp_ns_ % 1_000_000_000)
+def batch_message(msg_type: str, fields: list[str], stamps_ns: array,
+                  values: array) -> ViewBatch:
+    """A ViewBatch of samples of ``fields`` of ``msg_type``, stamped with the newest sample.
+
+    ``stamps_ns``: array('q'); ``values``: array('d'), one row per stamp.
+    """
+    out = ViewBatch(msg_type=msg_type, fields=fields, stamps_ns=stamps_ns,
+                    values=values)  # arrays of the field's type: no per-element check
+    newest = stamps_ns[-1] if stamps_ns else 0
+    out.header.stamp = Time(sec=newest // 1_000_000_000, nanosec=newest % 1_000_000_000)
     return out
 
 
@@ -120,8 +136,11 @@ class ViewedPublisher:
         self.view = node.create_publisher(ViewBatch, self.full.topic_name + VIEW_SUFFIX,
                                           VIEW_QOS)
         self._grid = GridDecimator(period_ns_of(view_rate_hz))
-        self._batcher = BlockBatcher(round(VIEW_BATCH_S * 1e9))
         self._type = type_name(msg_type)
+        self.fields = list(VIEW_FIELDS[self._type])
+        """The copy's columns (boom_sensors.decimation.VIEW_FIELDS of the topic's type)."""
+        self._read = field_reader(self.fields)
+        self._batcher = BlockBatcher(round(VIEW_BATCH_S * 1e9), len(self.fields))
         self.view_sent = 0
         """Samples sent on the view topic (in batches)."""
         self.view_batches = 0
@@ -147,23 +166,35 @@ class ViewedPublisher:
         return False
 
     def publish_view(self, msg: Any, force_view: bool = False) -> None:
-        """Add ``msg`` to the view's batch (after `view_due` said so); send what is complete.
+        """Add ``msg``'s `fields` to the batch (after `view_due` said so); see `add_view`."""
+        self.add_view(stamp_ns(msg), self._read(msg), force_view)
 
+    def add_view(self, stamp_ns: int, values: Sequence[float] | Mapping[str, float],
+                 force_view: bool = False) -> None:
+        """Add a sample (after `wanted` or `view_due` said so); send what is complete.
+
+        For a node that has the numbers without the message: ``values`` in the order of
+        `fields`, or by field name (at least `fields`; others are ignored), SI.
         ``force_view``: send its batch now (a state change).
+
+        Raises:
+            KeyError: A field is missing from ``values`` given by name.
+            ValueError: ``values`` in order are not one per field.
         """
-        for stamp, raws in self._batcher.add(stamp_ns(msg), serialize_message(msg),
-                                             self._grid.period_ns, flush=force_view):
-            self._send_batch(stamp, raws)
+        row = [values[f] for f in self.fields] if isinstance(values, Mapping) else values
+        for batch in self._batcher.add(stamp_ns, row, self._grid.period_ns,
+                                       flush=force_view):
+            self._send_batch(batch)
 
     def flush(self) -> None:
         """Send the pending batch now (the node's end: `flush_views`)."""
-        stamp, raws = self._batcher.take()
-        if raws and self._grid.period_ns and self.view.get_subscription_count() > 0:
-            self._send_batch(stamp, raws)
+        batch = self._batcher.take()
+        if batch[0] and self._grid.period_ns and self.view.get_subscription_count() > 0:
+            self._send_batch(batch)
 
-    def _send_batch(self, stamp: int, raws: list[bytes]) -> None:
-        self.view.publish(batch_message(self._type, stamp, raws))
-        self.view_sent += len(raws)
+    def _send_batch(self, batch: Batch) -> None:
+        self.view.publish(batch_message(self._type, self.fields, *batch))
+        self.view_sent += len(batch[0])
         self.view_batches += 1
 
     def _view_wanted(self, stamp_ns: int, force_view: bool) -> bool:
@@ -176,22 +207,19 @@ class ViewedPublisher:
         ``force_view``: also when its interval was sent already (a state change the view
         must show; still only while subscribed).
         """
-        self.send(msg, True, self._view_wanted(stamp_ns(msg), force_view), force_view)
+        self.full.publish(msg)
+        ns = stamp_ns(msg)
+        if self._view_wanted(ns, force_view):
+            self.add_view(ns, self._read(msg), force_view)
 
     def wanted(self, stamp_ns: int, force_view: bool = False) -> tuple[bool, bool]:
         """For a message not built yet: (the topic has a reader, the copy goes out).
 
-        A node whose message costs to build (the 100 Hz status and platform motion) builds
-        it only when either is true, then calls `send`; ``force_view`` as for `publish`.
+        A node whose message costs to build (the 100 Hz status and platform motion, the truth)
+        builds it only for a reader and publishes it on `full`; the copy's numbers it gives
+        to `add_view`; ``force_view`` as for `publish`.
         """
         return self.full.get_subscription_count() > 0, self._view_wanted(stamp_ns, force_view)
-
-    def send(self, msg: Any, full: bool, view: bool, force_view: bool = False) -> None:
-        """Publish ``msg`` where `wanted` said (``force_view`` as given to it)."""
-        if full:
-            self.full.publish(msg)
-        if view:
-            self.publish_view(msg, force_view)
 
     def get_subscription_count(self) -> int:
         """Subscriptions of the topic itself."""

@@ -6,9 +6,10 @@ executor spins, so no Python callback runs per message; a polling thread takes w
 
 - With ``decimated`` (the default) it reads the ``<topic>/view`` copies that the nodes publish
   (boom_sensors.ros_view): no topic of the graph gets a reader, and each copy comes as
-  boom_msgs/ViewBatch messages of 0.2 s of stamp time (10 samples at 50 Hz), so the graph
-  sends the view 35 messages a second. The poll runs ``poll_hz`` times a second (wall time)
-  and takes every batch that came (keep-last-64 history).
+  boom_msgs/ViewBatch messages of 0.2 s of stamp time (10 samples at 50 Hz, each the numbers
+  the view shows of one message, FIELDS), so the graph sends the view 35 messages a second.
+  The poll runs ``poll_hz`` times a second (wall time) and takes every batch that came
+  (keep-last-64 history).
 - Without (a replayed bag: its topics only) it reads the topics themselves with keep-last-1
   history (the DDS layer keeps only the newest sample) and polls ``2 x rate_hz`` times a
   second, so that no grid interval is missed.
@@ -19,9 +20,9 @@ and offered in order when new and due (at most ``rate_hz`` per second of stamp t
 boom_sensors.decimation.GridDecimator); with ``decimated``, a sample that another control-rate
 topic has not reached yet waits for at most COHERENCE_POLLS polls (the rule is
 boom_tools.live_view.SampleGate). Offered samples go to the logging thread through a bounded
-queue (a full queue drops and counts, never blocks). The logging thread deserializes, batches
-and logs through boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected
-viewer).
+queue (a full queue drops and counts, never blocks). The logging thread converts (and
+deserializes the topics' messages), batches and logs through
+boom_tools.rerun_adapter.RerunAdapter (headless .rrd, a spawned or a connected viewer).
 
     ros2 run boom_tools rerun_view --ros-args --params-file config/rerun_view.yaml
 
@@ -34,12 +35,13 @@ executor.
 
 from __future__ import annotations
 
+import math
 import struct
 import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rclpy.node import Node
@@ -56,7 +58,7 @@ from boom_msgs.msg import (
     ValveCommand,
     ViewBatch,
 )
-from boom_sensors.decimation import period_ns_of, split_batch
+from boom_sensors.decimation import VIEW_FIELDS, batch_rows, field_reader, period_ns_of
 from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
 from boom_sensors.ros_view import type_name
 
@@ -70,7 +72,8 @@ from .live_view import (
 )
 from .traces import PLATFORM_DOFS
 
-__all__ = ["SCHEMA", "RerunViewNode", "main", "sample_from_messages", "stamp_ns"]
+__all__ = ["FIELDS", "SCHEMA", "RerunViewNode", "main", "sample_from_messages",
+           "sample_from_values", "stamp_ns"]
 
 LATEST = QoSProfile(
     reliability=QoSReliabilityPolicy.BEST_EFFORT, history=QoSHistoryPolicy.KEEP_LAST, depth=1,
@@ -108,35 +111,48 @@ def stamp_ns(raw: bytes) -> int:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
+FIELDS: dict[str, tuple[str, ...]] = {t: VIEW_FIELDS[type_name(m)] for t, m in TYPES.items()}
+"""Per topic, the fields of its messages the view shows (what its /view copy carries)."""
+_READ = {t: field_reader(f) for t, f in FIELDS.items()}
+
+
 def sample_from_messages(stamp_ns: int, raws: dict[str, bytes]) -> LiveSample:
     """Deserialize the latest message of each topic into one LiveSample (logging thread)."""
-    m = {topic: deserialize_message(raw, TYPES[topic]) for topic, raw in raws.items()}
+    return sample_from_values(stamp_ns, {
+        topic: dict(zip(FIELDS[topic], _READ[topic](deserialize_message(raw, TYPES[topic])),
+                        strict=True))
+        for topic, raw in raws.items()})
+
+
+def sample_from_values(stamp_ns: int, values: dict[str, Mapping[str, float]]) -> LiveSample:
+    """One LiveSample from each topic's view fields (FIELDS, by name; a missing one is NaN)."""
+    def get(topic: str, name: str) -> float:
+        return float(values[topic].get(name, math.nan))
+
     v: dict[str, float] = {}
-    if "/sim/truth" in m:
-        tr = m["/sim/truth"]
-        v.update(roll_to_target_rad=tr.roll_to_target_rad, boom_roll_rad=tr.boom_roll_rad,
-                 target_roll_rad=tr.target_roll_rad, stroke_m=tr.stroke_m,
-                 load_force_n=tr.load_force_n, valve_v=tr.valve_voltage_v)
-    if "/boom/roll" in m:
-        v["roll_measured_rad"] = m["/boom/roll"].roll_rad
-        v.setdefault("roll_to_target_rad", m["/boom/roll"].roll_rad)
-    if "/boom/cylinder/state" in m:
-        st = m["/boom/cylinder/state"]
-        v["load_pressure_pa"] = st.load_pressure_pa
-        v.setdefault("stroke_m", st.position_m)
-    if "/boom/cylinder/setpoint" in m:
-        v["setpoint_m"] = m["/boom/cylinder/setpoint"].position_m
-    if "/boom/valve/applied" in m:
-        v["valve_v"] = m["/boom/valve/applied"].voltage_v
-    if "/platform/motion" in m:
-        pm = m["/platform/motion"]
+    if "/sim/truth" in values:
+        v.update({name: get("/sim/truth", name) for name in (
+            "roll_to_target_rad", "boom_roll_rad", "target_roll_rad", "stroke_m",
+            "load_force_n")})
+        v["valve_v"] = get("/sim/truth", "valve_voltage_v")
+    if "/boom/roll" in values:
+        v["roll_measured_rad"] = get("/boom/roll", "roll_rad")
+        v.setdefault("roll_to_target_rad", v["roll_measured_rad"])
+    if "/boom/cylinder/state" in values:
+        v["load_pressure_pa"] = get("/boom/cylinder/state", "load_pressure_pa")
+        v.setdefault("stroke_m", get("/boom/cylinder/state", "position_m"))
+    if "/boom/cylinder/setpoint" in values:
+        v["setpoint_m"] = get("/boom/cylinder/setpoint", "position_m")
+    if "/boom/valve/applied" in values:
+        v["valve_v"] = get("/boom/valve/applied", "voltage_v")
+    if "/platform/motion" in values:
         for dof in PLATFORM_DOFS:
-            v[f"platform_{dof}"] = getattr(pm, dof)
+            v[f"platform_{dof}"] = get("/platform/motion", dof)
     theta: tuple[float, ...] = ()
-    if "/boom/controller/status" in m:
-        th = tuple(float(x) for x in m["/boom/controller/status"].theta_hat)
-        theta = th if len(th) == 4 else ()
-    return LiveSample(stamp_ns * 1e-9, {k: float(x) for k, x in v.items()}, theta)
+    if "/boom/controller/status" in values:
+        th = tuple(get("/boom/controller/status", f) for f in FIELDS["/boom/controller/status"])
+        theta = () if any(math.isnan(x) for x in th) else th
+    return LiveSample(stamp_ns * 1e-9, v, theta)
 
 
 class RerunViewNode(Node):
@@ -174,21 +190,22 @@ class RerunViewNode(Node):
             raise ParameterError("rerun_view", [
                 f"rrd_path = {v['rrd_path']!r}, viewer = {v['viewer']!r}: cannot open the "
                 f"recording: {exc}"]) from None
+        self.batched: bool = v["decimated"]
+        """Reading the batched /view copies (else the topics themselves)."""
         self.logger = BackgroundLogger(
             self._convert, self.adapter.log_samples, v["queue_size"], v["batch_size"],
             v["flush_after_s"])
         self.gate = SampleGate(period_ns_of(v["rate_hz"]), v["decimated"])
         """Which sample is logged, and when (live_view.SampleGate)."""
-        self.batched: bool = v["decimated"]
-        """Reading the batched /view copies (else the topics themselves)."""
         self.topics = view_topics(v["sources"], v["decimated"])
         """Subscribed topic -> the graph topic it stands for."""
         topics = tuple(self.topics.values())
         self.trigger = "/sim/truth" if "/sim/truth" in topics else "/boom/roll"
-        self._queued: dict[str, deque[tuple[int, bytes, int]]] = {
+        self._queued: dict[str, deque[tuple[int, Any, int]]] = {
             t: deque(maxlen=QUEUED_MAX) for t in topics}
-        """Per topic, the samples not joined yet: (stamp ns, CDR bytes, poll that took it)."""
-        self._latest: dict[str, bytes] = {}
+        """Per topic, the samples not joined yet: (stamp ns, sample, poll that took it); a
+        sample is a copy's values by field name, or a topic's CDR bytes (not decimated)."""
+        self._latest: dict[str, Any] = {}
         """Per topic, the sample the next offer carries (the newest joined)."""
         self._latest_ns: dict[str, int] = {}
         self.received = dict.fromkeys(topics, 0)
@@ -238,21 +255,22 @@ class RerunViewNode(Node):
 
     def _receive(self, topic: str, msg: Any) -> None:
         if not self.batched:
-            raws = [msg]
-        elif msg.msg_type != self._expected[topic]:
+            self._queued[topic].append((stamp_ns(msg), msg, self.polls))
+            self.received[topic] += 1
+            return
+        if msg.msg_type != self._expected[topic]:
             self._reject(f"a batch of {msg.msg_type!r} on {topic}/view; it carries "
                          f"{self._expected[topic]}")
             return
-        else:
-            try:
-                raws = split_batch(msg.sizes, msg.data.tobytes())
-            except ValueError as exc:
-                self._reject(f"{topic}/view: {exc}")
-                return
-        q = self._queued[topic]
-        for raw in raws:
-            q.append((stamp_ns(raw), raw, self.polls))
-        self.received[topic] += len(raws)
+        try:
+            rows = batch_rows(len(msg.fields), msg.stamps_ns, msg.values)
+        except ValueError as exc:
+            self._reject(f"{topic}/view: {exc}")
+            return
+        q, fields, took = self._queued[topic], list(msg.fields), self.polls
+        for t_ns, row in rows:
+            q.append((t_ns, dict(zip(fields, row, strict=True)), took))
+        self.received[topic] += len(rows)
 
     def _reject(self, what: str) -> None:
         self.rejected += 1
@@ -334,9 +352,9 @@ class RerunViewNode(Node):
                 due = now
             self._stop.wait(due - now)  # pacing of the poll, not synchronisation
 
-    @staticmethod
-    def _convert(item: tuple[int, dict[str, bytes]]) -> LiveSample:
-        return sample_from_messages(*item)
+    def _convert(self, item: tuple[int, dict[str, Any]]) -> LiveSample:
+        # the copies' samples are numbers by field; the topics' (a bag) serialized messages
+        return sample_from_values(*item) if self.batched else sample_from_messages(*item)
 
     def close(self) -> dict[str, int]:
         """Stop polling, log what is queued, close the recording; returns the counters."""
