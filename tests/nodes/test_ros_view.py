@@ -16,8 +16,10 @@ from boom_msgs.msg import RollEstimate, ViewBatch
 from boom_sensors.decimation import VIEW_FIELDS, field_reader
 from boom_sensors.ros_qos import PUBLISH_QOS
 from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, flush_views
+from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
+_domains = domain_ids(107, 2)
 
 
 class FakePublisher:
@@ -252,3 +254,61 @@ def test_every_view_field_is_a_float64_field_of_its_message() -> None:
             assert ok, (type_name, f, kind)
         values = field_reader(fields)(cls())
         assert len(values) == len(fields)
+
+
+def test_the_plants_copies_carry_the_values_of_its_messages(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The plant gives its truth and platform copies their numbers without building the
+    messages (ViewedPublisher.add_view by field name; a still DOF is 0 without sampling it):
+    with a reader of both topics and of both copies, each copy sample equals the message of
+    its stamp, field by field (the lockstep graph, a platform that rolls and heaves)."""
+    import rclpy
+    from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+    from boom_msgs.msg import PlantTruth, PlatformMotion
+    from boom_plant_sim.ros_graph import Graph
+    from boom_sensors.ros_qos import SUBSCRIBE_QOS
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    graph = Graph(ROOT / "config", {
+        "plant_sim": {"scenario": str(ROOT / "config" / "scenarios" / "examples" / "sine.yaml"),
+                      "duration_s": 0.3, "truth_every": 1}}, domain_id=next(_domains))
+    try:
+        reader = rclpy.create_node("copy_reader", context=graph.context)
+        deep = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                          history=QoSHistoryPolicy.KEEP_LAST, depth=50)
+        full: dict[str, dict[int, Any]] = {"/sim/truth": {}, "/platform/motion": {}}
+        batches: dict[str, list[ViewBatch]] = {"/sim/truth": [], "/platform/motion": []}
+        for topic, kind in (("/sim/truth", PlantTruth), ("/platform/motion", PlatformMotion)):
+            reader.create_subscription(
+                kind, topic, lambda m, t=topic: full[t].__setitem__(_ns(m.header.stamp), m),
+                SUBSCRIBE_QOS)
+            reader.create_subscription(ViewBatch, topic + "/view", batches[topic].append, deep)
+        graph.executor.add_node(reader)
+        graph.spin_until(lambda: False, max_spins=2_000_000)
+        plant = graph.plant
+        assert plant.lost == 0
+        sent = {"/sim/truth": plant.pub_truth.view_sent,
+                "/platform/motion": plant.pub_platform.view_sent}
+        def all_came() -> bool:
+            return all(sum(len(b.stamps_ns) for b in batches[t]) == n for t, n in sent.items())
+
+        for _ in range(500):  # bounded: until the batches sent when the run ended came
+            if all_came():
+                break
+            graph.executor.spin_once(timeout_sec=0.01)
+        assert all_came(), sent
+        for topic, kind in (("/sim/truth", "PlantTruth"), ("/platform/motion", "PlatformMotion")):
+            fields = VIEW_FIELDS[f"boom_msgs/msg/{kind}"]
+            read = field_reader(fields)
+            rows = [(t, tuple(b.values[i * len(fields):(i + 1) * len(fields)]))
+                    for b in batches[topic] for i, t in enumerate(b.stamps_ns)]
+            assert all(b.fields == list(fields) for b in batches[topic])
+            assert len(rows) >= 14, (topic, len(rows))  # 50 Hz over 0.3 s, once matched
+            assert all(row == read(full[topic][t]) for t, row in rows), topic
+        heave = [row[-1] for b in batches["/platform/motion"] for row in
+                 [tuple(b.values[i * 6:(i + 1) * 6]) for i in range(len(b.stamps_ns))]]
+        assert max(map(abs, heave)) > 1e-3  # the heave moves; pitch, yaw, ... are still
+        reader.destroy_node()
+    finally:
+        graph.close()

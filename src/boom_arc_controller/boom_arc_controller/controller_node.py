@@ -406,13 +406,13 @@ class ControllerNode(Node):
         full, view = self.pub_status.wanted(ns, force_view)
         if not (full or view):
             return
-        st = self.supervisor.status()
-        if view:
-            theta = st.get("theta_hat", ())
+        if view:  # θ̂ of the active controller (none: PI, passive), without its status dict
+            theta = getattr(self.supervisor.controller, "theta_hat", ())
             self.pub_status.add_view(ns, [float(x) for x in theta] if len(theta) == 4
                                      else _NO_THETA, force_view)
         if not full:
             return
+        st = self.supervisor.status()
         h = self.hold
         msg = ControllerStatus()
         msg.header.stamp = stamp

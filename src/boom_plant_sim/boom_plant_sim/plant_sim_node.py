@@ -49,6 +49,7 @@ from boom_sensors.schema import Param, Schema, greater_than
 
 from .lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
 from .plant import PlantParams
+from .profiles import ZeroProfile
 from .rig import SimulatedRig
 from .run_stats import RunStats
 from .scenario import load_scenario
@@ -165,6 +166,12 @@ class PlantSimNode(Node):
                                          v["view_rate_hz"])
         self.pub_platform = ViewedPublisher(self, PlatformMotion, "/platform/motion",
                                             PUBLISH_QOS, v["view_rate_hz"], intra=False)
+        plat = sc.platform
+        sampled = {"pitch_rad": plat.pitch, "yaw_rad": plat.yaw, "surge_m": plat.surge,
+                   "sway_m": plat.sway, "heave_m": plat.heave}  # roll: the rig's measurement
+        self._moving_dofs = [(n, p) for n, p in sampled.items()
+                             if not isinstance(p, ZeroProfile)]
+        self._still_dofs = {n: 0.0 for n, p in sampled.items() if isinstance(p, ZeroProfile)}
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         intra.create_subscription(self, ValveCommand, "/boom/valve/applied", self._on_applied,
                                   RELIABLE)
@@ -247,19 +254,16 @@ class PlantSimNode(Node):
 
         Building it (five platform signals sampled) and the controller's status at 100 Hz
         cost the loop about 5 us a period together (lockstep A/B, docs/GRAPH.md); the view's
-        copy gets the numbers without a message.
+        copy gets the numbers without a message. A still DOF (ZeroProfile) is 0 without
+        sampling it (25 us a call for the five in the graph, docs/LIVE_VIEW.md).
         """
         full, view = self.pub_platform.wanted(self._stamp_ns)
         if not (full or view):
             return
         tt = np.array([t])
-        plat = self.scenario.platform
-        dofs = {"roll_rad": float(m.platform_roll_rad),
-                "pitch_rad": float(plat.pitch.sample(tt)[0][0]),
-                "yaw_rad": float(plat.yaw.sample(tt)[0][0]),
-                "surge_m": float(plat.surge.sample(tt)[0][0]),
-                "sway_m": float(plat.sway.sample(tt)[0][0]),
-                "heave_m": float(plat.heave.sample(tt)[0][0])}
+        dofs = dict(self._still_dofs, roll_rad=float(m.platform_roll_rad))
+        for name, profile in self._moving_dofs:
+            dofs[name] = float(profile.sample(tt)[0][0])
         if view:
             self.pub_platform.add_view(self._stamp_ns, dofs)
         if full:

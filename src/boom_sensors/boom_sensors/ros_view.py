@@ -28,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import weakref
 from array import array
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -169,19 +169,19 @@ class ViewedPublisher:
         """Add ``msg``'s `fields` to the batch (after `view_due` said so); see `add_view`."""
         self.add_view(stamp_ns(msg), self._read(msg), force_view)
 
-    def add_view(self, stamp_ns: int, values: Sequence[float] | Mapping[str, float],
+    def add_view(self, stamp_ns: int, values: Sequence[float] | dict[str, float],
                  force_view: bool = False) -> None:
         """Add a sample (after `wanted` or `view_due` said so); send what is complete.
 
         For a node that has the numbers without the message: ``values`` in the order of
-        `fields`, or by field name (at least `fields`; others are ignored), SI.
+        `fields`, or a dict by field name (at least `fields`; others are ignored), SI.
         ``force_view``: send its batch now (a state change).
 
         Raises:
             KeyError: A field is missing from ``values`` given by name.
             ValueError: ``values`` in order are not one per field.
         """
-        row = [values[f] for f in self.fields] if isinstance(values, Mapping) else values
+        row = [values[f] for f in self.fields] if isinstance(values, dict) else values
         for batch in self._batcher.add(stamp_ns, row, self._grid.period_ns,
                                        flush=force_view):
             self._send_batch(batch)
