@@ -279,10 +279,11 @@ def test_the_plants_copies_carry_the_values_of_its_messages(
                           history=QoSHistoryPolicy.KEEP_LAST, depth=50)
         full: dict[str, dict[int, Any]] = {"/sim/truth": {}, "/platform/motion": {}}
         batches: dict[str, list[ViewBatch]] = {"/sim/truth": [], "/platform/motion": []}
+        def keep(into: dict[int, Any]) -> Any:
+            return lambda m: into.__setitem__(_ns(m.header.stamp), m)
+
         for topic, kind in (("/sim/truth", PlantTruth), ("/platform/motion", PlatformMotion)):
-            reader.create_subscription(
-                kind, topic, lambda m, t=topic: full[t].__setitem__(_ns(m.header.stamp), m),
-                SUBSCRIBE_QOS)
+            reader.create_subscription(kind, topic, keep(full[topic]), SUBSCRIBE_QOS)
             reader.create_subscription(ViewBatch, topic + "/view", batches[topic].append, deep)
         graph.executor.add_node(reader)
         graph.spin_until(lambda: False, max_spins=2_000_000)
