@@ -14,8 +14,9 @@ Printed per run: periods per second, the executor thread's CPU per period, batch
 M_e; then the medians and their difference, and, from one more run with a reader, where the
 time goes: the copy path (``ViewedPublisher.add_view``, every sample, which includes
 ``_send_batch``), the batch sends alone, the controller's status (``ControllerNode._status``,
-100 Hz: the supervisor's status and the copy's θ̂) and the plant's platform motion
-(``PlantSimNode._publish_platform``, 100 Hz: five platform signals sampled for the copy), each
+100 Hz: the copy's θ̂ at 50 Hz, the message only for a reader) and the plant's platform motion
+(``PlantSimNode._publish_platform``, 100 Hz: the moving DOFs sampled for the copy; test 1's
+platform only rolls, so none but the roll, which the rig has), each
 timed per call with ``time.perf_counter`` around the method (a wrapper adds about 0.3 us a
 call).
 

@@ -73,12 +73,16 @@ def test_stamps_that_jump_send_what_is_pending_first_and_flush_forces() -> None:
     assert b.pending == 0 and [list(a) for a in b.take()] == [[], []]
 
 
-def test_a_sample_of_the_wrong_width_and_bad_sizes_are_refused() -> None:
+def test_a_sample_of_the_wrong_width_or_not_numbers_and_bad_sizes_are_refused() -> None:
     b = BlockBatcher(BLOCK, 2)
     with pytest.raises(ValueError, match="a view sample of 3 values; this copy's samples "
                                          "have 2"):
         b.add(0, (1.0, 2.0, 3.0), 20 * MS)
-    assert b.pending == 0
+    b.add(0, (1.0, 2.0), 20 * MS)
+    with pytest.raises(TypeError):
+        b.add(MS, (3.0, "x"), 20 * MS)  # type: ignore[arg-type]
+    stamps, values = b.take()  # the refused samples left nothing behind
+    assert list(stamps) == [0] and list(values) == [1.0, 2.0]
     with pytest.raises(ValueError, match="block_ns = 0"):
         BlockBatcher(0, 1)
     with pytest.raises(ValueError, match="width = 0"):

@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 DT_NS = 500_000
 # two slices: the first is full (tests/domains.py)
-_domains = itertools.chain(itertools.islice(domain_ids(30, 15), 15), domain_ids(103, 4))
+_domains = itertools.chain(itertools.islice(domain_ids(30, 15), 15), domain_ids(103, 6))
 
 
 def stamp(ns: int) -> Time:
@@ -350,16 +350,18 @@ def test_bad_setpoint_is_rejected_counted_and_nulls_the_valve(bad: dict[str, Any
         b.close()
 
 
-def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None:
+@pytest.mark.parametrize("controller", ["arc", "pi"])
+def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent(controller: str) -> None:
     """The live view's /boom/controller/status/view carries θ̂ of the first status of each
-    20 ms of stamp time (boom_sensors.ros_view, 50 Hz, in batches of 0.2 s); a hold that
-    starts inside an interval already sent goes onto it as well and its batch at once
-    (force_view), so the view shows the hold when it happens, not at the block's end (0.2 s)."""
+    20 ms of stamp time (boom_sensors.ros_view, 50 Hz, in batches of 0.2 s; NaN for the PI
+    controller, which has none); a hold that starts inside an interval already sent goes onto
+    it as well and its batch at once (force_view), so the view shows the hold when it
+    happens, not at the block's end (0.2 s)."""
     from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
     from boom_msgs.msg import ViewBatch
 
-    b = Bench(with_setpoint=False)
+    b = Bench(controller=controller, with_setpoint=False)
     batches: list[ViewBatch] = []
     # best effort as the copy, but a deep queue: no copy may be overwritten before the take
     qos = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
@@ -379,8 +381,12 @@ def test_a_hold_reaches_the_status_copy_although_its_interval_was_sent() -> None
         assert stamps[-1] == hold_ns  # the hold ended its batch (the block runs to 0.2 s)
         x = batches[-1]
         assert x.fields == [f"theta_hat[{i}]" for i in range(4)]
-        theta = b.controller.supervisor.status()["theta_hat"]
-        assert list(x.values[-4:]) == [float(v) for v in theta]  # the ARC's θ̂ at the hold
+        if controller == "arc":
+            theta = b.controller.supervisor.status()["theta_hat"]
+            assert list(x.values[-4:]) == [float(v) for v in theta]  # θ̂ at the hold
+        else:
+            assert "theta_hat" not in b.controller.supervisor.status()
+            assert all(math.isnan(v) for v in x.values)  # no θ̂: a gap in the view
     finally:
         b.close()
 

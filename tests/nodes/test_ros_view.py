@@ -19,7 +19,7 @@ from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, flush_views
 from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
-_domains = domain_ids(107, 2)
+_domains = domain_ids(109, 2)
 
 
 class FakePublisher:
@@ -256,12 +256,25 @@ def test_every_view_field_is_a_float64_field_of_its_message() -> None:
         assert len(values) == len(fields)
 
 
+_MOVING_PLATFORM = """\
+description: The platform rolls, pitches and heaves; yaw, surge and sway are still (test).
+duration_s: 0.3
+seed: 0
+platform:
+  roll: {kind: sine, amplitude_deg: 4.0, frequency_hz: 0.2, phase_deg: 90.0, offset_deg: 1.0}
+  pitch: {kind: sine, amplitude_deg: 2.0, frequency_hz: 1.0}
+  heave: {kind: sine, amplitude_m: 0.02, frequency_hz: 1.5}
+"""
+
+
 def test_the_plants_copies_carry_the_values_of_its_messages(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """The plant gives its truth and platform copies their numbers without building the
-    messages (ViewedPublisher.add_view by field name; a still DOF is 0 without sampling it):
-    with a reader of both topics and of both copies, each copy sample equals the message of
-    its stamp, field by field (the lockstep graph, a platform that rolls and heaves)."""
+    messages (ViewedPublisher.add_view by field name; a still DOF is 0 without sampling it).
+    In lockstep, with a reader of both topics and both copies: each truth copy sample equals
+    the truth message of its stamp, field by field, and each platform copy sample is the
+    truth's platform roll and the scenario's own profiles sampled at its time."""
+    import numpy as np
     import rclpy
     from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
@@ -270,46 +283,66 @@ def test_the_plants_copies_carry_the_values_of_its_messages(
     from boom_sensors.ros_qos import SUBSCRIBE_QOS
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    scenario = tmp_path / "moving_platform.yaml"
+    scenario.write_text(_MOVING_PLATFORM, encoding="utf-8")
     graph = Graph(ROOT / "config", {
-        "plant_sim": {"scenario": str(ROOT / "config" / "scenarios" / "examples" / "sine.yaml"),
-                      "duration_s": 0.3, "truth_every": 1}}, domain_id=next(_domains))
+        "plant_sim": {"scenario": str(scenario), "duration_s": 0.3, "truth_every": 1}},
+        domain_id=next(_domains))
     try:
         reader = rclpy.create_node("copy_reader", context=graph.context)
         deep = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT,
                           history=QoSHistoryPolicy.KEEP_LAST, depth=50)
-        full: dict[str, dict[int, Any]] = {"/sim/truth": {}, "/platform/motion": {}}
+        truths: dict[int, PlantTruth] = {}
         batches: dict[str, list[ViewBatch]] = {"/sim/truth": [], "/platform/motion": []}
-        def keep(into: dict[int, Any]) -> Any:
-            return lambda m: into.__setitem__(_ns(m.header.stamp), m)
+        def keep(m: PlantTruth) -> None:
+            truths[_ns(m.header.stamp)] = m
 
-        for topic, kind in (("/sim/truth", PlantTruth), ("/platform/motion", PlatformMotion)):
-            reader.create_subscription(kind, topic, keep(full[topic]), SUBSCRIBE_QOS)
+        reader.create_subscription(PlantTruth, "/sim/truth", keep, SUBSCRIBE_QOS)
+        for topic in batches:
             reader.create_subscription(ViewBatch, topic + "/view", batches[topic].append, deep)
+        # /platform/motion has a reader too: the plant builds the message and the copy alike
+        reader.create_subscription(PlatformMotion, "/platform/motion", _unused, SUBSCRIBE_QOS)
         graph.executor.add_node(reader)
         graph.spin_until(lambda: False, max_spins=2_000_000)
         plant = graph.plant
         assert plant.lost == 0
         sent = {"/sim/truth": plant.pub_truth.view_sent,
                 "/platform/motion": plant.pub_platform.view_sent}
-        def all_came() -> bool:
-            return all(sum(len(b.stamps_ns) for b in batches[t]) == n for t, n in sent.items())
+
+        def rows(topic: str, width: int) -> list[tuple[int, tuple[float, ...]]]:
+            return [(t, tuple(b.values[i * width:(i + 1) * width]))
+                    for b in batches[topic] for i, t in enumerate(b.stamps_ns)]
+
+        def came() -> list[int]:
+            return [sum(len(b.stamps_ns) for b in batches[t]) for t in sent]
 
         for _ in range(500):  # bounded: until the batches sent when the run ended came
-            if all_came():
+            if came() == list(sent.values()):
                 break
             graph.executor.spin_once(timeout_sec=0.01)
-        assert all_came(), sent
-        for topic, kind in (("/sim/truth", "PlantTruth"), ("/platform/motion", "PlatformMotion")):
-            fields = VIEW_FIELDS[f"boom_msgs/msg/{kind}"]
-            read = field_reader(fields)
-            rows = [(t, tuple(b.values[i * len(fields):(i + 1) * len(fields)]))
-                    for b in batches[topic] for i, t in enumerate(b.stamps_ns)]
-            assert all(b.fields == list(fields) for b in batches[topic])
-            assert len(rows) >= 14, (topic, len(rows))  # 50 Hz over 0.3 s, once matched
-            assert all(row == read(full[topic][t]) for t, row in rows), topic
-        heave = [row[-1] for b in batches["/platform/motion"] for row in
-                 [tuple(b.values[i * 6:(i + 1) * 6]) for i in range(len(b.stamps_ns))]]
-        assert max(map(abs, heave)) > 1e-3  # the heave moves; pitch, yaw, ... are still
+        truth_fields = VIEW_FIELDS["boom_msgs/msg/PlantTruth"]
+        got_truth = rows("/sim/truth", len(truth_fields))
+        got_platform = rows("/platform/motion", 6)
+        assert (len(got_truth), len(got_platform)) == tuple(sent.values())
+        assert len(got_truth) >= 14 and len(got_platform) >= 14  # 50 Hz over 0.3 s
+        read = field_reader(truth_fields)
+        assert all(row == read(truths[t]) for t, row in got_truth)
+        assert all(b.fields == list(truth_fields) for b in batches["/sim/truth"])
+        assert all(b.fields == list(VIEW_FIELDS["boom_msgs/msg/PlatformMotion"])
+                   for b in batches["/platform/motion"])
+        plat = plant.scenario.platform
+        for t_ns, row in got_platform:
+            tt = np.array([round(t_ns / 500_000) * plant.dt])  # the plant's own time of k
+            want = (truths[t_ns].platform_roll_rad,
+                    *(float(p.sample(tt)[0][0]) for p in (plat.pitch, plat.yaw, plat.surge,
+                                                           plat.sway, plat.heave)))
+            assert row == want, (t_ns, row, want)
+        assert min(abs(r[1]) for _, r in got_platform[1:]) > 1e-4  # the pitch moves
+        assert all(r[2:5] == (0.0, 0.0, 0.0) for _, r in got_platform)  # yaw, surge, sway
         reader.destroy_node()
     finally:
         graph.close()
+
+
+def _unused(_: Any) -> None:
+    """A callback that keeps nothing (the subscription only makes the topic read)."""

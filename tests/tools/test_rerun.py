@@ -3,6 +3,8 @@ the node decimates and hands off without blocking, bad parameters stop it with o
 
 from __future__ import annotations
 
+import itertools
+import math
 import re
 from array import array
 from collections.abc import Iterator, Sequence
@@ -34,13 +36,19 @@ from boom_tools.live_view import (
 )
 from boom_tools.report_cli import main as report_main
 from boom_tools.rerun_adapter import read_rrd
-from boom_tools.rerun_view_node import RerunViewNode, main
+from boom_tools.rerun_view_node import (
+    FIELDS,
+    RerunViewNode,
+    main,
+    sample_from_messages,
+    sample_from_values,
+)
 from boom_tools.traces import from_simulation, write_bag
 from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
 TC1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
-_domains = domain_ids(95, 8)
+_domains = itertools.chain(itertools.islice(domain_ids(95, 8), 8), domain_ids(111, 2))
 RERUN_IMPORT = re.compile(r"^\s*(?:import|from)\s+rerun(?:[.\s]|$)", re.MULTILINE)
 
 
@@ -383,6 +391,73 @@ def test_a_batch_of_the_wrong_type_is_refused_and_counted(ctx: Context,
     assert counters == {"offered": 0, "dropped": 0, "logged": 0, "errors": 1}
     assert error == ("refused a batch of 'boom_msgs/msg/CylinderSetpoint' on /sim/truth/view; "
                      "it carries boom_msgs/msg/PlantTruth")
+
+
+def test_each_topics_fields_reach_the_sample_by_name() -> None:
+    """The channels a sample gets from each topic's view fields (rerun_view_node.FIELDS): a
+    field name that does not match the message would show as NaN here."""
+    from rclpy.serialization import serialize_message
+
+    from boom_msgs.msg import ControllerStatus, CylinderState, RollEstimate, ValveCommand
+
+    msgs = {
+        "/sim/truth": PlantTruth(roll_to_target_rad=0.01, boom_roll_rad=0.02,
+                                 target_roll_rad=0.03, stroke_m=0.04, load_force_n=50.0,
+                                 valve_voltage_v=0.6, platform_roll_rad=9.0, velocity_m_s=9.0),
+        "/boom/roll": RollEstimate(roll_rad=0.07, roll_rate_rad_s=9.0),
+        "/boom/cylinder/state": CylinderState(position_m=0.08, load_pressure_pa=9e5,
+                                              pressure_a_pa=9.0),
+        "/boom/cylinder/setpoint": CylinderSetpoint(position_m=0.1, velocity_m_s=9.0),
+        "/boom/valve/applied": ValveCommand(voltage_v=1.1),
+        "/platform/motion": PlatformMotion(roll_rad=0.12, pitch_rad=0.13, yaw_rad=0.14,
+                                           surge_m=0.15, sway_m=0.16, heave_m=0.17),
+        "/boom/controller/status": ControllerStatus(theta_hat=[1.0, 2.0, 3.0, 4.0]),
+    }
+    raws = {t: serialize_message(m) for t, m in msgs.items()}
+    got = sample_from_messages(5_000_000, raws)
+    assert got.t_s == 0.005 and got.theta_hat == (1.0, 2.0, 3.0, 4.0)
+    assert got.values == {
+        "roll_to_target_rad": 0.01, "boom_roll_rad": 0.02, "target_roll_rad": 0.03,
+        "stroke_m": 0.04, "load_force_n": 50.0, "valve_v": 1.1, "roll_measured_rad": 0.07,
+        "load_pressure_pa": 9e5, "setpoint_m": 0.1, "platform_roll_rad": 0.12,
+        "platform_pitch_rad": 0.13, "platform_yaw_rad": 0.14, "platform_surge_m": 0.15,
+        "platform_sway_m": 0.16, "platform_heave_m": 0.17}
+    # the copies' samples (numbers by field) give the same sample
+    by_field = {t: dict(zip(FIELDS[t], field_reader(FIELDS[t])(m), strict=True))
+                for t, m in msgs.items()}
+    assert sample_from_values(5_000_000, by_field) == got
+    # without the truth (a sprayer): the measured roll and stroke stand in
+    alone = sample_from_messages(0, {t: raws[t] for t in ("/boom/roll", "/boom/cylinder/state")})
+    assert alone.values == {"roll_measured_rad": 0.07, "roll_to_target_rad": 0.07,
+                            "load_pressure_pa": 9e5, "stroke_m": 0.08}
+    # a controller without θ̂ (PI): none in the sample; by number, NaN as its copy sends it
+    assert sample_from_messages(0, {"/boom/controller/status": serialize_message(
+        ControllerStatus())}).theta_hat == ()
+    nan_theta = {"/boom/controller/status": dict.fromkeys(FIELDS["/boom/controller/status"],
+                                                          math.nan)}
+    assert sample_from_values(0, nan_theta).theta_hat == ()
+
+
+def test_a_batch_whose_values_or_fields_do_not_fit_is_refused(ctx: Context,
+                                                              tmp_path: Path) -> None:
+    """A batch with values not one per field and stamp, or without a field the view shows
+    (a node of another version), is refused and counted, not shown as NaN."""
+    view = _polled_view(ctx, tmp_path / "f.rrd")
+    try:
+        short = _batch([_truth(0.001, 0.0), _truth(0.002, 0.02)])
+        short.values = array("d", list(short.values)[:-1])
+        view._receive("/sim/truth", short)
+        renamed = _batch([_truth(0.001, 0.0)])
+        renamed.fields = [("stroke" if f == "stroke_m" else f) for f in renamed.fields]
+        view._receive("/sim/truth", renamed)
+        assert view.rejected == 2 and view.received["/sim/truth"] == 0
+        counters = view.close()
+        error = view.logger.first_error
+    finally:
+        view.destroy_node()
+    assert counters == {"offered": 0, "dropped": 0, "logged": 0, "errors": 2}
+    assert error == ("refused /sim/truth/view: a view batch of 2 stamps and 11 values for 6 "
+                     "fields: each sample must have one value per field")
 
 
 def test_a_slower_platform_copy_holds_no_sample_back(ctx: Context, tmp_path: Path) -> None:

@@ -47,9 +47,10 @@ VIEW_SUFFIX = "/view"
 VIEW_BATCH_S = 0.2
 """Stamp time one batch of a copy covers (s): 10 samples at 50 Hz. Each message the view is sent
 costs the publishing loop (docs/LIVE_VIEW.md, tenth session: the 50 Hz copies one sample a
-message, 350 a second, cost +26 us per period, batched, 35 a second, +16 us in the same runs;
-most of the rest is the nodes' own work for the samples). At 0.2 s the view gets a batch 0.2 to
-0.3 s after its first sample, and its logging thread's batch adds up to 0.5 s: live to the eye."""
+message, 350 a second, cost +26 us per period, batched, 35 a second, +16 us in the same runs);
+the batch sends are now about 1 us of the graph's 2.5 us a period for the copies (eleventh
+session). At 0.2 s the view gets a batch 0.2 to 0.3 s after its first sample, and its logging
+thread's batch adds up to 0.5 s: live to the eye."""
 
 
 def view_rate_param(what: str) -> Param:
@@ -166,16 +167,18 @@ class BlockBatcher:
 
         Raises:
             ValueError: ``values`` is not ``width`` numbers.
+            TypeError: A value is not a number.
         """
-        if len(values) != self.width:
-            raise ValueError(f"a view sample of {len(values)} values; this copy's samples "
+        row = array("d", values)  # first: a value that is not a number changes nothing
+        if len(row) != self.width:
+            raise ValueError(f"a view sample of {len(row)} values; this copy's samples "
                              f"have {self.width} (its VIEW_FIELDS)")
         out = []
         block = stamp_ns // self.block_ns
         if self._stamps and block != self._block:
             out.append(self.take())
         self._stamps.append(stamp_ns)
-        self._values.extend(values)
+        self._values.extend(row)
         self._block = block
         next_due = (stamp_ns // period_ns + 1) * period_ns if period_ns > 0 else stamp_ns
         if flush or period_ns <= 0 or next_due >= (block + 1) * self.block_ns:

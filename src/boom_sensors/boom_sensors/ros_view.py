@@ -28,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import weakref
 from array import array
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -137,6 +137,10 @@ class ViewedPublisher:
                                           VIEW_QOS)
         self._grid = GridDecimator(period_ns_of(view_rate_hz))
         self._type = type_name(msg_type)
+        if self._type not in VIEW_FIELDS:
+            raise ValueError(f"{self._type} on {topic}: the live view has no fields of this "
+                             f"type (boom_sensors.decimation.VIEW_FIELDS has "
+                             f"{', '.join(sorted(VIEW_FIELDS))})")
         self.fields = list(VIEW_FIELDS[self._type])
         """The copy's columns (boom_sensors.decimation.VIEW_FIELDS of the topic's type)."""
         self._read = field_reader(self.fields)
@@ -165,24 +169,21 @@ class ViewedPublisher:
         self._batcher.clear()  # nobody reads the copy: a later reader gets no old samples
         return False
 
-    def publish_view(self, msg: Any, force_view: bool = False) -> None:
-        """Add ``msg``'s `fields` to the batch (after `view_due` said so); see `add_view`."""
-        self.add_view(stamp_ns(msg), self._read(msg), force_view)
-
-    def add_view(self, stamp_ns: int, values: Sequence[float] | dict[str, float],
+    def add_view(self, ns: int, values: Sequence[float] | Mapping[str, float],
                  force_view: bool = False) -> None:
-        """Add a sample (after `wanted` or `view_due` said so); send what is complete.
+        """Add a sample stamped ``ns`` (after `wanted` or `view_due` said so); send it if due.
 
         For a node that has the numbers without the message: ``values`` in the order of
-        `fields`, or a dict by field name (at least `fields`; others are ignored), SI.
+        `fields`, or by field name (at least `fields`; others are ignored), SI.
         ``force_view``: send its batch now (a state change).
 
         Raises:
             KeyError: A field is missing from ``values`` given by name.
             ValueError: ``values`` in order are not one per field.
+            TypeError: A value is not a number.
         """
-        row = [values[f] for f in self.fields] if isinstance(values, dict) else values
-        for batch in self._batcher.add(stamp_ns, row, self._grid.period_ns,
+        row = [values[f] for f in self.fields] if isinstance(values, Mapping) else values
+        for batch in self._batcher.add(ns, row, self._grid.period_ns,
                                        flush=force_view):
             self._send_batch(batch)
 

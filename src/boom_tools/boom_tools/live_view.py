@@ -4,10 +4,11 @@ The parts of the rerun_view node that need neither: its parameter schema, the en
 the topics it reads and the background logging thread (the stamp decimation is
 boom_sensors.decimation).
 
-The rerun_view node (rerun_view_node.py) only stores the latest serialized message of each
-topic in its callbacks; when a sample is due (at most ``rate_hz`` per second of stamp time) it
-offers the set of latest messages to a :class:`BackgroundLogger`. That thread converts them,
-batches ``batch_size`` samples and hands each batch to the rerun adapter. The queue between the
+The rerun_view node (rerun_view_node.py) only queues what its polls take: the /view copies'
+samples (numbers by field) or, for a replayed bag, the topics' serialized messages; when a
+sample is due (at most ``rate_hz`` per second of stamp time) it offers it with the other
+topics' joined samples to a :class:`BackgroundLogger`. That thread converts them, batches
+``batch_size`` samples and hands each batch to the rerun adapter. The queue between the
 two is bounded: when the thread falls behind, samples are dropped and counted, the executor is
 never blocked.
 """

@@ -124,7 +124,8 @@ def sample_from_messages(stamp_ns: int, raws: dict[str, bytes]) -> LiveSample:
         for topic, raw in raws.items()})
 
 
-def sample_from_values(stamp_ns: int, values: dict[str, Mapping[str, float]]) -> LiveSample:
+def sample_from_values(stamp_ns: int,
+                       values: Mapping[str, Mapping[str, float]]) -> LiveSample:
     """One LiveSample from each topic's view fields (FIELDS, by name; a missing one is NaN)."""
     def get(topic: str, name: str) -> float:
         return float(values[topic].get(name, math.nan))
@@ -211,7 +212,8 @@ class RerunViewNode(Node):
         self.received = dict.fromkeys(topics, 0)
         """Samples taken per topic (from batches, or messages)."""
         self.rejected = 0
-        """Batches refused (wrong type, sizes that do not add up); counted in errors."""
+        """Batches refused (wrong type, fields missing, values not one per field and stamp);
+        counted in errors."""
         # The subscriptions live on a helper node that no executor spins: nothing of the view
         # runs on the control path; the polling thread takes what came.
         self._sampler = Node("rerun_view_sampler", context=self.context,
@@ -262,12 +264,18 @@ class RerunViewNode(Node):
             self._reject(f"a batch of {msg.msg_type!r} on {topic}/view; it carries "
                          f"{self._expected[topic]}")
             return
+        fields = list(msg.fields)
+        missing = [f for f in FIELDS[topic] if f not in fields]
+        if missing:  # a node of another version: refused, not shown as NaN
+            self._reject(f"{topic}/view: a batch without the fields {', '.join(missing)} "
+                         f"(it has {', '.join(fields) or 'none'})")
+            return
         try:
-            rows = batch_rows(len(msg.fields), msg.stamps_ns, msg.values)
+            rows = batch_rows(len(fields), msg.stamps_ns, msg.values)
         except ValueError as exc:
             self._reject(f"{topic}/view: {exc}")
             return
-        q, fields, took = self._queued[topic], list(msg.fields), self.polls
+        q, took = self._queued[topic], self.polls
         for t_ns, row in rows:
             q.append((t_ns, dict(zip(fields, row, strict=True)), took))
         self.received[topic] += len(rows)
@@ -286,7 +294,7 @@ class RerunViewNode(Node):
         trig = self._queued[self.trigger]
         queued = 0
         while trig:
-            t_ns, raw, took = trig[0]
+            t_ns, sample, took = trig[0]
             if not final and self.gate.coherent:
                 others = [n for t in CONTROL_RATE if t != self.trigger and t in self._queued
                           and (n := self.newest_ns(t)) >= 0]
@@ -294,7 +302,7 @@ class RerunViewNode(Node):
                     break  # another topic's batch of this block is on its way
             trig.popleft()
             self._join(t_ns)
-            self._latest[self.trigger], self._latest_ns[self.trigger] = raw, t_ns
+            self._latest[self.trigger], self._latest_ns[self.trigger] = sample, t_ns
             if self.gate.take(t_ns):
                 queued += self.logger.offer((t_ns, dict(self._latest)))
         return queued
