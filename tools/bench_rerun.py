@@ -64,8 +64,8 @@ messages. With ``--rate-hz`` equal to it, the other view case logs as little but
 
 ``--unbatched``: each repeat also runs the view with every copy sample in a batch of its own
 (the graph's ``boom_sensors.ros_view.VIEW_BATCH_S`` set to 1 ns for that run): 350 messages a
-second as before the tenth session's batches (plus the serialization of each sample, 4-6 us,
-which the copies before did not have), against the batched copies' 35, in the same runs.
+second as before the tenth session's batches, against the batched copies' 35, in the same
+runs.
 """
 
 from __future__ import annotations
