@@ -13,7 +13,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from boom_msgs.msg import RollEstimate, ViewBatch
-from boom_sensors.decimation import VIEW_FIELDS, field_reader
+from boom_sensors.decimation import VIEW_FIELDS, batch_rows, field_reader
 from boom_sensors.ros_qos import PUBLISH_QOS
 from boom_sensors.ros_view import VIEW_QOS, ViewedPublisher, flush_views
 from domains import domain_ids
@@ -310,8 +310,8 @@ def test_the_plants_copies_carry_the_values_of_its_messages(
                 "/platform/motion": plant.pub_platform.view_sent}
 
         def rows(topic: str, width: int) -> list[tuple[int, tuple[float, ...]]]:
-            return [(t, tuple(b.values[i * width:(i + 1) * width]))
-                    for b in batches[topic] for i, t in enumerate(b.stamps_ns)]
+            return [(t, tuple(v)) for b in batches[topic]
+                    for t, v in batch_rows(width, b.stamps_ns, b.values)]
 
         def came() -> list[int]:
             return [sum(len(b.stamps_ns) for b in batches[t]) for t in sent]

@@ -255,7 +255,8 @@ class PlantSimNode(Node):
         Building it (five platform signals sampled) and the controller's status at 100 Hz
         cost the loop about 5 us a period together (lockstep A/B, docs/GRAPH.md); the view's
         copy gets the numbers without a message. A still DOF (ZeroProfile) is 0 without
-        sampling it (25 us a call for the five in the graph, docs/LIVE_VIEW.md).
+        sampling it (the five cost about 15 us a call on average in the graph,
+        docs/LIVE_VIEW.md, eleventh session).
         """
         full, view = self.pub_platform.wanted(self._stamp_ns)
         if not (full or view):
