@@ -42,6 +42,7 @@ from boom_arc_controller.numeric import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
 from boom_sensors import ros_intra as intra
 from boom_sensors.decimation import view_rate_param
+from boom_sensors.ros_clock import time_of_ns
 from boom_sensors.ros_params import ParameterError, declare_schema, init_ros
 from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_sensors.ros_view import ViewedPublisher, flush_context_views, flush_views
@@ -103,8 +104,7 @@ LASER_MIN_M, LASER_MAX_M = 0.05, 12.0
 
 def time_msg(t_s: float) -> Time:
     """builtin_interfaces/Time from seconds (exact for multiples of 1 ns)."""
-    ns = round(t_s * 1e9)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return time_of_ns(round(t_s * 1e9))
 
 
 def _range_msg(frame_id: str) -> Range:

@@ -5,6 +5,7 @@ called inside the /clock subscription; `BackwardJump` also catches a jump that r
 report (a clock that was not yet ROS time). Either way the node's reset runs once, before the
 next use of the time, on the executor thread. Used by the roll estimator here and by the
 setpoint, controller and command_mux nodes (boom_arc_controller.ros_time re-exports it).
+`time_of_ns` builds a builtin_interfaces/Time from nanoseconds for every node that stamps.
 """
 
 from __future__ import annotations
@@ -12,12 +13,18 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from rclpy.clock import JumpThreshold, TimeJump
 from rclpy.duration import Duration
 
 from .clock_jump import BackwardJump
 
-__all__ = ["JumpWatchedClock", "now_ns_of"]
+__all__ = ["JumpWatchedClock", "now_ns_of", "time_of_ns"]
+
+
+def time_of_ns(ns: int) -> Time:
+    """builtin_interfaces/Time of ``ns`` nanoseconds (sec, nanosec in [0, 1e9))."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def now_ns_of(clock: Any) -> Callable[[], int]:

@@ -31,7 +31,6 @@ from array import array
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 from boom_msgs.msg import ViewBatch
@@ -47,6 +46,7 @@ from .decimation import (
     field_reader,
     period_ns_of,
 )
+from .ros_clock import time_of_ns
 from .stamp_pairing import stamp_ns
 
 __all__ = ["VIEW_QOS", "VIEW_SUFFIX", "ViewedPublisher", "batch_message",
@@ -84,7 +84,7 @@ def batch_message(msg_type: str, fields: list[str], stamps_ns: array,
     out = ViewBatch(msg_type=msg_type, fields=fields, stamps_ns=stamps_ns,
                     values=values)  # arrays of the field's type: no per-element check
     newest = stamps_ns[-1] if stamps_ns else 0
-    out.header.stamp = Time(sec=newest // 1_000_000_000, nanosec=newest % 1_000_000_000)
+    out.header.stamp = time_of_ns(newest)
     return out
 
 

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.clock import Clock as RclClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
@@ -32,6 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from boom_sensors.ros_clock import time_of_ns
 from boom_sensors.ros_params import ParameterError, declare_schema, init_ros, make_node
 
 from .bag_io import BagError, check_bag_types, read_messages
@@ -119,9 +119,7 @@ class ReplayNode(Node):
                     self.get_logger().info(
                         f"loop {e.loop}: /clock jumps back to {e.time_ns * 1e-9:.6f} s")
                 if self.pub_clock is not None:
-                    ns = e.time_ns
-                    self._clock_msg.clock = Time(sec=ns // 1_000_000_000,
-                                                 nanosec=ns % 1_000_000_000)
+                    self._clock_msg.clock = time_of_ns(e.time_ns)
                     self.pub_clock.publish(self._clock_msg)
                 continue
             self.pubs[e.topic].publish(e.data)

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,6 +24,7 @@ from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from boom_msgs.msg import ValveCommand
+from boom_sensors.ros_clock import time_of_ns
 
 from .bag_io import GRAPH_TOPICS, BagError, check_bag_types, read_messages, read_parameters
 from .recorder_node import message_class
@@ -59,10 +59,6 @@ def _parameters(node: str, recorded: Mapping[str, Mapping[str, Any]],
                              f"{', '.join(sorted(names))}")
         values[k] = v
     return values
-
-
-def _stamp(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def run_replay_test(
@@ -150,7 +146,7 @@ def run_replay_test(
             raise BagError("the nodes under test did not connect to the replay feeder")
         clock = Clock()
         for p in periods:
-            clock.clock = _stamp(p.stamp_ns)
+            clock.clock = time_of_ns(p.stamp_ns)
             pub_clock.publish(clock)
             for topic, data in p.inputs:
                 pubs[topic].publish(data)
