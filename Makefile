@@ -7,9 +7,9 @@ SHELL := /bin/bash
 
 VENV   := .venv
 PYTHON := $(VENV)/bin/python
-PKG_DIRS := src/boom_sensors/boom_sensors src/boom_arc_controller/boom_arc_controller \
-            src/boom_plant_sim/boom_plant_sim src/boom_tools/boom_tools
-# Pure-Python algorithm modules: every module of the four packages but the *_node.py wrappers
+PY_PACKAGES := boom_ros_toolkit boom_model boom_sensors boom_arc_controller boom_drivers boom_plant_sim boom_sim boom_tools boom_bringup
+PKG_DIRS := $(foreach p,$(PY_PACKAGES),src/$(p)/$(p))
+# Pure-Python algorithm modules: every module of the Python packages but the *_node.py wrappers
 # and the ros_*.py glue, the only modules that import rclpy (ruff's banned-api rule enforces it).
 ALGO_PY = $(shell find $(PKG_DIRS) -name '*.py' ! -name '*_node.py' ! -name 'ros_*.py' | LC_ALL=C sort)
 # The ROS 2 modules: mypy checks them too (pyproject.toml ignores the untyped ROS 2 imports).
@@ -21,7 +21,7 @@ help:
 	@echo "make bootstrap  create/update .venv: ROS 2 Jazzy wheels, boom_msgs, editable packages"
 	@echo "make test       bootstrap, then run the test suite (pytest -q tests)"
 	@echo "make demo       bootstrap, then the paper's test 1 through the node graph (boom_graph compare)"
-	@echo "make lint       ruff on src/, tests/ and tools/, mypy on the four packages and tests/"
+	@echo "make lint       ruff, mypy, and the import contracts (lint-imports, docs/ARCHITECTURE.md)"
 	@echo "make bench      tools/bench.py"
 	@echo "make results    boom-sim results --out out/results"
 	@echo "make clean      remove .venv and all build and output folders"
@@ -33,11 +33,12 @@ test: bootstrap
 	$(PYTHON) -m pytest -q tests
 
 demo: bootstrap
-	$(VENV)/bin/boom_graph compare --scenario config/scenarios/paper_tc1.yaml --out out/demo
+	$(VENV)/bin/boom_graph compare --scenario scenarios/paper_tc1.yaml --out out/demo
 
 lint: bootstrap
 	$(VENV)/bin/ruff check src tests tools
 	$(VENV)/bin/mypy $(ALGO_PY) $(ROS_PY) tests
+	PYTHONPATH=tools $(VENV)/bin/lint-imports --no-cache
 
 bench: bootstrap
 	$(PYTHON) tools/bench.py

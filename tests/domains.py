@@ -3,8 +3,8 @@
 ``BOOM_TEST_DOMAIN_BASE`` (default 120) moves the whole range, so that two test runs on one
 machine (two checkouts, two terminals) do not discover each other's nodes. Each test file asks
 for its own slice, ``domain_ids(offset, size)``; the slices below must not overlap (a test in
-tests/test_workspace.py checks the calls), so no two files ever share an id, even when a file's
-nodes outlive it in a child process.
+tests/system/test_workspace.py checks the calls), so no two files ever share an id, even when a
+file's nodes outlive it in a child process.
 
     graph 0+20, sensor faults 20+10, controller node 30+15, adversarial 45+5, state stops 50+6,
     re-engage 56+6, controller killed 62+4, graph modes 66+4, recorder 70+6, replay 76+6,

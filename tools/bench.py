@@ -16,9 +16,9 @@ import statistics
 import time
 from pathlib import Path
 
-from boom_plant_sim.batch import BatchMember, run_batch
 from boom_plant_sim.scenario import load_scenario
-from boom_plant_sim.simulate import simulate
+from boom_sim.batch import BatchMember, run_batch
+from boom_sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--batch-n", type=int, default=1000)
     args = ap.parse_args()
-    tc1 = ROOT / "config" / "scenarios" / "paper_tc1.yaml"
+    tc1 = ROOT / "scenarios" / "paper_tc1.yaml"
     single = load_scenario(tc1, {"duration_s": 20.0, "metrics": {"window_s": 10.0}})
     for controller in ("arc", "pi", "passive"):
         rtf = []

@@ -66,7 +66,7 @@ def _stats(late_s: list[float], missed: int) -> dict[str, Any]:
 
 def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
     """Sleep to each period boundary for ``duration_s``; lateness and missed periods."""
-    from boom_sensors.ros_params import reduce_timer_slack
+    from boom_ros_toolkit.ros_params import reduce_timer_slack
 
     if period_s <= 0.0 or duration_s < 10 * period_s:
         raise ValueError(f"sleep_floor: period_s {period_s} must be > 0 and duration_s "
@@ -102,7 +102,7 @@ def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str,
     import rclpy
     from rclpy.experimental import EventsExecutor
 
-    from boom_sensors.ros_params import reduce_timer_slack
+    from boom_ros_toolkit.ros_params import reduce_timer_slack
 
     if period_s <= 0.0 or duration_s < 10 * period_s:
         raise ValueError(f"timer_floor: period_s {period_s} must be > 0 and duration_s "
@@ -148,7 +148,7 @@ def _ring_member(index: int, size: int, duration_s: float) -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import UInt64
 
-    from boom_sensors.ros_params import reduce_timer_slack
+    from boom_ros_toolkit.ros_params import reduce_timer_slack
 
     reduce_timer_slack()
     rclpy.init()
@@ -243,7 +243,7 @@ def floor_line(label: str, m: dict[str, Any]) -> str:
 
 def _set_scheduling(cpus: str, fifo_priority: int) -> None:
     """Pin this process and/or make it SCHED_FIFO (children inherit both); one clear error."""
-    from boom_sensors.ros_params import pin_to_cpus
+    from boom_ros_toolkit.ros_params import pin_to_cpus
 
     if cpus:
         try:

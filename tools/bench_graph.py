@@ -4,7 +4,7 @@
 
 1. Lockstep, whole graph, 0.5 ms period, all nodes in one process on one EventsExecutor:
    cycles per second (median over repeats; target >= 3000, i.e. 1.5x real time), with the
-   in-process bus (boom_sensors.ros_intra, the default), with every message through DDS
+   in-process bus (boom_ros_toolkit.ros_intra, the default), with every message through DDS
    (``intra_process=False``) and with the bus and the process pinned to one CPU
    (``--pin-cpu``), the three alternated within each repeat.
 2. Lockstep, each node its own process: cycles per second (target >= 2000, 1x real time).
@@ -37,12 +37,12 @@ from pathlib import Path
 from typing import Any
 
 from bench_floor import floor_line, ring_floor, sleep_floor, timer_floor
-from boom_plant_sim.ros_graph import run_in_process, run_in_processes
-from boom_sensors.ros_params import cpu_set, pin_to_cpus
+from boom_bringup.ros_graph import run_in_process, run_in_processes
+from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
+TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
 # ROS domains from 100, one per run (2 x repeats + 6): below the test slices (tests/domains.py, 120
 # and up), so a benchmark and a test run on the same machine do not discover each other
 _dom = itertools.count(100)

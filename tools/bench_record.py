@@ -40,8 +40,8 @@ from typing import Any
 import rclpy.publisher
 import yaml
 
-from boom_plant_sim.ros_graph import Graph
-from boom_sensors.ros_qos import PUBLISH_DEPTH
+from boom_bringup.ros_graph import Graph
+from boom_ros_toolkit.ros_qos import PUBLISH_DEPTH
 from boom_tools.bag_io import GRAPH_TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -342,7 +342,7 @@ def main() -> int:
         env=env, stderr=subprocess.PIPE, text=True)
     rclpy.publisher.Publisher.publish = _counting_publish  # type: ignore[method-assign]
     graph = Graph(ROOT / "config", {
-        "plant_sim": {"scenario": str(ROOT / "config" / "scenarios" / "paper_tc1.yaml"),
+        "plant_sim": {"scenario": str(ROOT / "scenarios" / "paper_tc1.yaml"),
                       "duration_s": args.duration_s, "mode": "realtime"}},
         domain_id=args.domain_id)
     status: dict[str, str] = {}

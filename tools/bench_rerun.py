@@ -9,7 +9,7 @@ temporary folder), alternating, in one run. Prints the plant's tick lateness p50
 missed deadlines (as tools/bench_graph.py), the CPU time the executor thread spent per control
 period (less sensitive to other load on the machine than the lateness), and the view's
 counters (samples offered, dropped, logged), its threads' CPU time and the recording size.
-The harness builds boom_plant_sim.ros_graph.Graph and adds the extra node to its executor
+The harness builds boom_bringup.ros_graph.Graph and adds the extra node to its executor
 (ros_graph.run_in_process has no hook for an extra node). rerun and the view are imported
 before the first graph: importing rerun takes about 3 s, and done between the plant's timer
 start and the first spin it showed as a 150 ms stall in the first run with the view.
@@ -63,7 +63,7 @@ messages. With ``--rate-hz`` equal to it, the other view case logs as little but
     .venv/bin/python tools/bench_rerun.py --view process --control --unbatched [--repeats 18]
 
 ``--unbatched``: each repeat also runs the view with every copy sample in a batch of its own
-(the graph's ``boom_sensors.ros_view.VIEW_BATCH_S`` set to 1 ns for that run): 350 messages a
+(the graph's ``boom_ros_toolkit.ros_view.VIEW_BATCH_S`` set to 1 ns for that run): 350 messages a
 second as before the tenth session's batches, against the batched copies' 35, in the same
 runs.
 """
@@ -87,12 +87,12 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
-from boom_plant_sim.ros_graph import Graph
-from boom_sensors.ros_params import cpu_set, pin_to_cpus
+from boom_bringup.ros_graph import Graph
+from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
+TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
 _dom = itertools.count(60)  # ROS domains 60-79: below the tests' 120-217 (tests/domains.py)
 
 
@@ -216,7 +216,7 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     wake-ups over the run are counted as the view's are. ``slow_hz``: every /view copy the
     view reads comes at this rate (the nodes' view_rate_hz; the topics themselves keep their
     rates) and the view logs at it. ``batch_s``: the stamp time one batch of a copy covers
-    in this run's graph (boom_sensors.ros_view.VIEW_BATCH_S, read when the nodes are built).
+    in this run's graph (boom_ros_toolkit.ros_view.VIEW_BATCH_S, read when the nodes are built).
     """
     dom = next(_dom)
     over: dict[str, dict[str, Any]] = {
@@ -231,7 +231,7 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     rrd = tmp / f"view-{time.monotonic_ns()}.rrd"
     view = (_start_view_process(dom, sources, rate_hz, rrd, nice, decimated, view_cpus)
             if with_view else None)
-    from boom_sensors import ros_view
+    from boom_ros_toolkit import ros_view
 
     default_batch_s = ros_view.VIEW_BATCH_S
     try:

@@ -7,7 +7,7 @@ test 1 with the ARC), once without a reader of the copies and once with an idle 
 the same context subscribing every ``<topic>/view`` (boom_msgs/ViewBatch, best effort, keep
 last 64) that no executor spins, so it costs the graph nothing but its being matched. The two
 alternate within each round (the order swapped every round). With a reader the nodes take the
-50 Hz samples' numbers (boom_sensors.decimation.VIEW_FIELDS: read from the messages they
+50 Hz samples' numbers (boom_ros_toolkit.decimation.VIEW_FIELDS: read from the messages they
 publish anyway, or, for the status, the platform motion and the truth, which nobody else reads
 here, given without building a message) and publish one batch per 0.2 s of stamp time.
 Printed per run: periods per second, the executor thread's CPU per period, batches sent and
@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
+TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
 _DOMAINS = iter(range(90, 100))
 
 
@@ -46,8 +46,8 @@ def run(duration_s: float, with_reader: bool) -> dict[str, float]:
     import rclpy
     from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
+    from boom_bringup.ros_graph import Graph
     from boom_msgs.msg import ViewBatch
-    from boom_plant_sim.ros_graph import Graph
     from boom_tools.live_view import view_topics
 
     graph = Graph(ROOT / "config", {"controller": {"controller": "arc"},
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
           f"(periods/s ratio {med[True][0] / med[False][0]:.3f})", flush=True)
     from boom_arc_controller.controller_node import ControllerNode
     from boom_plant_sim.plant_sim_node import PlantSimNode
-    from boom_sensors.ros_view import ViewedPublisher
+    from boom_ros_toolkit.ros_view import ViewedPublisher
 
     split = timed([(ViewedPublisher, "add_view"), (ViewedPublisher, "_send_batch"),
                    (ControllerNode, "_status"), (PlantSimNode, "_publish_platform")],

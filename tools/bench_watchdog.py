@@ -34,7 +34,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from boom_arc_controller.valve_driver_node import QOS, ValveDriverNode
+from boom_drivers.valve_driver_node import QOS, ValveDriverNode
 from boom_msgs.msg import CylinderState, ValveCommand
 
 ROOT = Path(__file__).resolve().parents[1]

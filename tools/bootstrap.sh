@@ -7,7 +7,7 @@
 #   3. fix the build machine's paths in the wheels' exported CMake files (trap 1 of
 #      docs/BUILD.md);
 #   4. build src/boom_msgs with CMake and install it into the venv prefix;
-#   5. pip install -e the four ament_python packages, so their console scripts are in
+#   5. pip install -e the ament_python packages, so their console scripts are in
 #      .venv/bin;
 #   6. check that boom_msgs imports and serializes from .venv/bin/python.
 # A stamp keyed on a hash of everything above makes a second run a no-op.
@@ -21,7 +21,7 @@ VENV="$ROOT/.venv"
 STAMP="$VENV/.bootstrap.stamp"
 BUILD_DIR="$VENV/.bootstrap-build/boom_msgs"
 PYTHON="${BOOTSTRAP_PYTHON:-python3}"
-PY_PKGS=(boom_sensors boom_arc_controller boom_plant_sim boom_tools)
+PY_PKGS=(boom_ros_toolkit boom_model boom_sensors boom_arc_controller boom_drivers boom_plant_sim boom_sim boom_tools boom_bringup)
 
 log() { echo "bootstrap: $*"; }
 die() {
@@ -35,7 +35,7 @@ cd "$ROOT"
 start_s=$SECONDS
 
 # --- the stamp: one hash of every input of this script ----------------------------------
-# Inputs: this script, requirements/*.txt, every file of src/boom_msgs, the four packages'
+# Inputs: this script, requirements/*.txt, every file of src/boom_msgs, the Python packages'
 # setup.py / setup.cfg / package.xml, and the interpreter's version.
 inputs_hash() {
     {

@@ -36,7 +36,7 @@ def main() -> None:
     print(f"test 1: |1 - Q| at 0.1 Hz = {abs(one_minus_q(np.array([f1]), tau))[0]:.4f} -> "
           f"floor M_e = {3.21 * abs(one_minus_q(np.array([f1]), tau))[0]:.4f} deg")
     # test 2: the target roll itself; steady state (the 1 - exp(-t) ramp has died out)
-    sc = load_scenario(ROOT / "config" / "scenarios" / "paper_tc2.yaml")
+    sc = load_scenario(ROOT / "scenarios" / "paper_tc2.yaml")
     period = 1.0 / 0.2
     t = 20.0 + np.arange(round(2 * period / dt)) * dt
     d, _, _ = sc.target_roll.sample(t)

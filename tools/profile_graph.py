@@ -3,13 +3,13 @@
     .venv/bin/python tools/profile_graph.py [--duration-s 3] [--top 15] [--no-intra-process]
     .venv/bin/python tools/profile_graph.py --shared-clock-ab [--repeats 3] [--duration-s 3]
 
-Default: the whole graph in lockstep in this process (boom_plant_sim.ros_graph.run_in_process,
+Default: the whole graph in lockstep in this process (boom_bringup.ros_graph.run_in_process,
 test 1, ARC) under cProfile. Printed: executor events per period (``spin_once`` calls),
 publications per period, the share of the profiled time spent inside rclpy's ``spin_once``
 itself (take, deserialization, executor) and inside ``publish``, and the functions of this
 project with the most cumulative time. cProfile slows the run about 2x; the shares, not the
 absolute times, are what it tells. ``--no-intra-process``: every message through DDS, as
-before the in-process bus (boom_sensors.ros_intra).
+before the in-process bus (boom_ros_toolkit.ros_intra).
 
 ``--shared-clock-ab``: an experiment, not a feature. Every sim-time node of the process
 subscribes ``/clock`` (four deliveries a period). This alternates runs of the stock graph and
@@ -30,11 +30,11 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-import boom_plant_sim.ros_graph as ros_graph
+import boom_bringup.ros_graph as ros_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-TC1 = str(ROOT / "config" / "scenarios" / "paper_tc1.yaml")
+TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
 _dom = itertools.count(80)  # ROS domains 80-99: below bench_graph's 100+ and the tests' 120+
 DT = 0.0005
 

@@ -4,7 +4,7 @@
         [--wait-subscribers 1] [--json result.json]
 
 Publishes what the five graph nodes publish, with their message types and publisher QoS
-(boom_sensors.ros_qos.PUBLISH_QOS: reliable, keep last 200, volatile; ``--depth`` to try
+(boom_ros_toolkit.ros_qos.PUBLISH_QOS: reliable, keep last 200, volatile; ``--depth`` to try
 another; topics as boom_tools.bag_io.GRAPH_TOPICS), on a wall-clock schedule: period k starts
 at the absolute deadline t0 + k / rate_hz (CLOCK_MONOTONIC, ``clock_nanosleep`` with
 TIMER_ABSTIME, timer slack 1 ns). Per period: /clock, /boom/height/left, /boom/height/right,
@@ -61,13 +61,13 @@ from boom_msgs.msg import (
     RollEstimate,
     ValveCommand,
 )
-from boom_sensors.ros_params import diagnostics_message, reduce_timer_slack
-from boom_sensors.ros_qos import PUBLISH_DEPTH, PUBLISH_QOS
+from boom_ros_toolkit.ros_params import diagnostics_message, reduce_timer_slack
+from boom_ros_toolkit.ros_qos import PUBLISH_DEPTH, PUBLISH_QOS
 
 __all__ = ["EVERY_PERIOD", "QOS", "SLOW", "TopicLoad", "main", "sleep_until_ns"]
 
 QOS = PUBLISH_QOS
-"""The graph's publisher QoS (boom_sensors.ros_qos)."""
+"""The graph's publisher QoS (boom_ros_toolkit.ros_qos)."""
 EVERY_PERIOD = ("/clock", "/boom/height/left", "/boom/height/right", "/boom/cylinder/state",
                 "/sim/truth", "/boom/roll", "/boom/cylinder/setpoint", "/boom/valve/command",
                 "/boom/valve/applied")

@@ -3,23 +3,19 @@
 <package format="3">
   <name>boom_arc_controller</name>
   <version>0.1.0</version>
-  <description>Boom roll controllers: adaptive robust control (ARC) of the hydraulic roll cylinder, plus PI and passive baselines, with a thin ROS 2 node wrapper.</description>
+  <description>Setpoint generator (roll to a C3 cylinder trajectory), the adaptive robust controller, the paper's PI and passive, the input guards and the command mux; their nodes.</description>
   <maintainer email="maintainers@example.com">Boom roll-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>boom_model</exec_depend>
   <exec_depend>boom_msgs</exec_depend>
-  <exec_depend>boom_sensors</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
-  <exec_depend>python3-can</exec_depend>
+  <exec_depend>boom_ros_toolkit</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -16,14 +16,13 @@ setup(
     maintainer='Boom roll-control maintainers',
     maintainer_email='maintainers@example.com',
     description=(
-        'Boom roll controllers: adaptive robust control (ARC) of the hydraulic '
-        'roll cylinder, plus PI and passive baselines, with a thin ROS 2 node '
-        'wrapper.'
+        'Setpoint generator (roll to a C3 cylinder trajectory), the adaptive robust '
+        "controller, the paper's PI and passive, the input guards and the command mux; "
+        'their nodes.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'valve_driver = boom_arc_controller.valve_driver_node:main',
             'setpoint = boom_arc_controller.setpoint_node:main',
             'controller = boom_arc_controller.controller_node:main',
             'command_mux = boom_arc_controller.command_mux_node:main',

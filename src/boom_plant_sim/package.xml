@@ -3,22 +3,20 @@
 <package format="3">
   <name>boom_plant_sim</name>
   <version>0.1.0</version>
-  <description>Simulation of the boom roll dynamics, hydraulic cylinder and sprayer platform motion, with scenario runner and comparison tools (boom-sim).</description>
+  <description>The simulated rig: valve-controlled cylinder, compliant pendulum suspension and boom, 6-DOF motion platform, sensors, scenarios; the plant_sim node.</description>
   <maintainer email="maintainers@example.com">Boom roll-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>boom_model</exec_depend>
   <exec_depend>boom_msgs</exec_depend>
-  <exec_depend>boom_sensors</exec_depend>
-  <exec_depend>boom_arc_controller</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>boom_ros_toolkit</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

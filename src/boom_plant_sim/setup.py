@@ -1,6 +1,18 @@
+from pathlib import Path
+
 from setuptools import find_packages, setup
 
 package_name = 'boom_plant_sim'
+
+
+def share_files(folder: str) -> list[tuple[str, list[str]]]:
+    """Every file under ``folder``, installed to share/<package>/<folder>/ with its folders."""
+    out: dict[str, list[str]] = {}
+    for f in sorted(Path(folder).rglob('*')):
+        if f.is_file():
+            out.setdefault(str(Path('share', package_name, f.parent)), []).append(str(f))
+    return sorted(out.items())
+
 
 setup(
     name=package_name,
@@ -10,21 +22,20 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        *share_files('scenarios'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Boom roll-control maintainers',
     maintainer_email='maintainers@example.com',
     description=(
-        'Simulation of the boom roll dynamics, hydraulic cylinder and sprayer '
-        'platform motion, with scenario runner and comparison tools (boom-sim).'
+        'The simulated rig: valve-controlled cylinder, compliant pendulum suspension and '
+        'boom, 6-DOF motion platform, sensors, scenarios; the plant_sim node.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'boom-sim = boom_plant_sim.cli:main',
             'plant_sim = boom_plant_sim.plant_sim_node:main',
-            'boom_graph = boom_plant_sim.ros_graph:main',
         ],
     },
 )

@@ -3,21 +3,15 @@
 <package format="3">
   <name>boom_sensors</name>
   <version>0.1.0</version>
-  <description>Height-sensor processing for the spray boom: per-sensor filtering, outlier rejection and boom roll estimation relative to the target surface.</description>
+  <description>Boom roll to the target from N >= 2 height sensors (paper eq. 1, least squares) with per-sensor health; the roll_estimator node.</description>
   <maintainer email="maintainers@example.com">Boom roll-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>boom_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
-  <exec_depend>python3-can</exec_depend>
-  <exec_depend>python3-serial</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>boom_ros_toolkit</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

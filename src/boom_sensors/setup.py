@@ -16,16 +16,13 @@ setup(
     maintainer='Boom roll-control maintainers',
     maintainer_email='maintainers@example.com',
     description=(
-        'Height-sensor processing for the spray boom: per-sensor filtering, '
-        'outlier rejection and boom roll estimation relative to the target '
-        'surface.'
+        'Boom roll to the target from N >= 2 height sensors (paper eq. 1, least squares) '
+        'with per-sensor health; the roll_estimator node.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'roll_estimator = boom_sensors.roll_estimator_node:main',
-            'height_sensor = boom_sensors.height_sensor_node:main',
-            'cylinder_sensor = boom_sensors.cylinder_sensor_node:main',
         ],
     },
 )

@@ -3,25 +3,22 @@
 <package format="3">
   <name>boom_tools</name>
   <version>0.1.0</version>
-  <description>Recording (rosbag2 MCAP/sqlite3 via rosbags), replay, replay testing, analysis reports and the live rerun view of the boom roll-control graph.</description>
+  <description>Recording (rosbag2 via rosbags), replay and replay comparison, analysis reports (boom-report) and the live rerun view of the boom graph.</description>
   <maintainer email="maintainers@example.com">Boom roll-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>boom_model</exec_depend>
   <exec_depend>boom_msgs</exec_depend>
-  <exec_depend>boom_sensors</exec_depend>
-  <exec_depend>boom_arc_controller</exec_depend>
   <exec_depend>boom_plant_sim</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>boom_ros_toolkit</exec_depend>
+  <exec_depend>boom_sim</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

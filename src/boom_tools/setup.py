@@ -16,15 +16,14 @@ setup(
     maintainer='Boom roll-control maintainers',
     maintainer_email='maintainers@example.com',
     description=(
-        'Recording (rosbag2 MCAP/sqlite3 via rosbags), replay, replay testing, analysis '
-        'reports and the live rerun view of the boom roll-control graph.'
+        'Recording (rosbag2 via rosbags), replay and replay comparison, analysis reports '
+        '(boom-report) and the live rerun view of the boom graph.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'recorder = boom_tools.recorder_node:main',
             'replay = boom_tools.replay_node:main',
-            'boom-bag = boom_tools.bag_cli:main',
             'rerun_view = boom_tools.rerun_view_node:main',
             'boom-report = boom_tools.report_cli:main',
         ],

@@ -27,24 +27,23 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from boom_arc_controller.command_mux import PRIMARY, CommandMux, too_far_ahead
 from boom_msgs.msg import ValveCommand
-from boom_sensors import ros_intra as intra
-from boom_sensors.ros_params import (
+from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.ros_clock import JumpWatchedClock
+from boom_ros_toolkit.ros_params import (
     declare_schema_or_destroy,
     diagnostics_message,
     run_node,
 )
-from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.schema import Param, Schema, valid_topic_names
-from boom_sensors.stamp_pairing import stamp_ns
-
-from .command_mux import PRIMARY, CommandMux, too_far_ahead
-from .ros_time import JumpWatchedClock
+from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_ros_toolkit.schema import Param, Schema, valid_topic_names
+from boom_ros_toolkit.stamp_pairing import stamp_ns
 
 __all__ = ["QOS", "SCHEMA", "CommandMuxNode", "main"]
 
 QOS = SUBSCRIBE_QOS
-"""Subscriptions (and tests): boom_sensors.ros_qos."""
+"""Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
 
 SCHEMA = Schema(
     node="command_mux",

@@ -3,7 +3,7 @@
 Pairs ``/boom/cylinder/setpoint`` with ``/boom/cylinder/state`` of the same stamp and publishes
 ``/boom/valve/command`` (boom_msgs/ValveCommand, same stamp) and, every ``status_every``
 periods, ``/boom/controller/status``. The control law is boom_arc_controller.controllers behind
-boom_arc_controller.supervisor.ControllerSupervisor (bumpless switching and re-tuning); what is
+boom_arc_controller.bumpless_switch.BumplessSwitch (bumpless switching and re-tuning); what is
 commanded each period (the law, a hold, monitor, a re-engage) is decided by the ROS-free
 boom_arc_controller.controller_stage.ControllerStage.
 Service ``~/reset`` (std_srvs/Trigger) restarts the active law (θ̂, integrator) bumplessly.
@@ -19,7 +19,7 @@ in the past or future are rejected and counted. θ̂ and the integrator do not m
 (driver disabled, watchdog, override, monitor-only, stroke soft limit) also holds the law:
 the commands are then 0 V with ``enabled = true`` (so the driver can apply again at any
 period without a bump) and the status shows what the law would command (``control_v``). When
-the valve is driven again the law re-engages from 0 V (supervisor.reengage). A backward jump
+the valve is driven again the law re-engages from 0 V (BumplessSwitch.reengage). A backward jump
 of the clock restarts θ̂, the integrator and the observer, is logged and counted.
 ``/diagnostics`` carries the rejection counters per input and kind.
 """
@@ -39,18 +39,10 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import qos_profile_parameter_events
 from std_srvs.srv import Trigger
 
-from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
-from boom_sensors import ros_intra as intra
-from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_params import ParameterError, declare_schema, diagnostics_message, run_node
-from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher, flush_views
-from boom_sensors.schema import Param, Schema
-from boom_sensors.stamp_pairing import StampPairer, stamp_ns, time_ns
-
-from .controller_stage import VALVE_NOT_APPLIED, Command, ControllerStage
-from .controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
-from .guard import (
+from boom_arc_controller.bumpless_switch import LawConfig
+from boom_arc_controller.controller_stage import VALVE_NOT_APPLIED, Command, ControllerStage
+from boom_arc_controller.controllers import CONTROLLER_NAMES, ArcConfig, PiConfig, VelocityObserver
+from boom_arc_controller.input_guards import (
     Checked,
     Freshness,
     InputBounds,
@@ -62,12 +54,24 @@ from .guard import (
     check_setpoint,
     guard_report,
 )
-from .ros_time import JumpWatchedClock, restart_if_due
-from .setpoint import SetpointSample
-from .supervisor import SupervisorConfig
-from .valve_driver_node import valve_command_msg
+from boom_arc_controller.setpoint import SetpointSample
+from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
+from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
+from boom_ros_toolkit.ros_messages import valve_command_msg
+from boom_ros_toolkit.ros_params import (
+    ParameterError,
+    declare_schema,
+    diagnostics_message,
+    run_node,
+)
+from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
+from boom_ros_toolkit.schema import Param, Schema
+from boom_ros_toolkit.stamp_pairing import StampPairer, stamp_ns, time_ns
 
-__all__ = ["SCHEMA", "ControllerNode", "main", "supervisor_config"]
+__all__ = ["SCHEMA", "ControllerNode", "law_config", "main"]
 
 _A = ArcConfig()
 _THETA_UNITS = "1/s, m/s², m/s², m³/(s·Pa)"  # of B/m, A_f/m, d_n, C_t (docs/ARC.md)
@@ -159,7 +163,7 @@ def _differs(new: Any, old: Any) -> bool:
 
 
 RELIABLE = SUBSCRIBE_QOS
-"""Subscriptions (and tests): boom_sensors.ros_qos."""
+"""Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
 FOLLOWED = frozenset(p.name for p in SCHEMA.params if not p.read_only)
 """What follow_node copies: every parameter that may change at run time."""
 SETPOINT, STATE = 0, 1
@@ -169,7 +173,7 @@ _NO_THETA = (math.nan,) * 4
 """θ̂ on the view's copy of a controller without one (PI, passive): NaN, shown as a gap."""
 
 
-def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
+def law_config(v: dict[str, Any]) -> LawConfig:
     """The pure configuration a parameter set stands for."""
     hyd = _A.hydraulics.__class__(max_voltage_v=v["max_voltage_v"])
     arc = ArcConfig(
@@ -178,7 +182,7 @@ def supervisor_config(v: dict[str, Any]) -> SupervisorConfig:
         theta_max=tuple(v["arc.theta_max"]), hydraulics=hyd,
     )
     pi = PiConfig(v["pi.kp_v_m"], v["pi.ki_v_m_s"], v["max_voltage_v"])
-    return SupervisorConfig(
+    return LawConfig(
         controller=v["controller"], arc=arc, pi=pi,
         observer=VelocityObserver(bandwidth_hz=v["observer.bandwidth_hz"]),
         bump_time_constant_s=v["bump_time_constant_s"],
@@ -192,10 +196,10 @@ class ControllerNode(Node):
         super().__init__("controller", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self.stage = ControllerStage(supervisor_config(v), v["control_period_s"])
+        self.stage = ControllerStage(law_config(v), v["control_period_s"])
         # the stage's own objects under the names the node has always had (tests read them);
         # the stage never replaces them
-        self.supervisor = self.stage.supervisor
+        self.law = self.stage.law
         self.hold = self.stage.hold
         self.bounds = InputBounds()
         self.counters = RejectionCounters()
@@ -248,13 +252,13 @@ class ControllerNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         """~/reset: restart the control law (θ̂ to nominal, integrator), bumplessly."""
         del request
-        self.supervisor.reset()
+        self.law.reset()
         response.success = True
         response.message = f"{self.values['controller']}: restarts at the next period"
         return response
 
     def _apply(self, values: dict[str, Any]) -> None:
-        self.stage.reconfigure(supervisor_config(values))
+        self.stage.reconfigure(law_config(values))
         self.pub_status.set_view_rate(values["view_rate_hz"])
         self.values = values
 
@@ -400,19 +404,19 @@ class ControllerNode(Node):
 
         Built only when someone listens: with the plant's platform motion, which does the
         same, about 5 us a period saved when nobody does (lockstep A/B, docs/GRAPH.md). The
-        view's copy gets θ̂ only (boom_sensors.decimation.VIEW_FIELDS), without a message.
+        view's copy gets θ̂ only (boom_ros_toolkit.decimation.VIEW_FIELDS), without a message.
         """
         ns = time_ns(stamp)
         full, view = self.pub_status.wanted(ns, force_view)
         if not (full or view):
             return
         if view:  # θ̂ of the active controller (none: PI, passive), without its status dict
-            theta = getattr(self.supervisor.controller, "theta_hat", ())
+            theta = getattr(self.law.controller, "theta_hat", ())
             self.pub_status.add_view(ns, [float(x) for x in theta] if len(theta) == 4
                                      else _NO_THETA, force_view)
         if not full:
             return
-        st = self.supervisor.status()
+        st = self.law.status()
         h = self.hold
         msg = ControllerStatus()
         msg.header.stamp = stamp

@@ -1,12 +1,12 @@
 """What the controller commands each period: the law, a hold at 0 V, or monitor (no ROS).
 
 The controller node (controller_node.ControllerNode) checks and pairs the messages and calls
-one method of ControllerStage per period; the stage owns the law (supervisor.ControllerSupervisor)
+one method of ControllerStage per period; the stage owns the law (bumpless_switch.BumplessSwitch)
 and decides (docs/SAFETY_CONTROLLER.md):
 
 - **Run**: a good setpoint and state while the valve applies our commands: the law's voltage,
   ``enabled = true``. The first good period after a hold re-engages from the 0 V the valve had
-  (supervisor.reengage), without a bump.
+  (BumplessSwitch.reengage), without a bump.
 - **Hold**: any other period (bad or stale input, clock jumped back): 0 V, ``enabled = false``.
   θ̂ and the integrator do not move; the observer follows a good position sample.
 - **Monitor**: the driver answered a command we sent with ``enabled = true`` with
@@ -21,9 +21,9 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-from .guard import HoldState
-from .setpoint import SetpointSample
-from .supervisor import ControllerSupervisor, SupervisorConfig
+from boom_arc_controller.bumpless_switch import BumplessSwitch, LawConfig
+from boom_arc_controller.input_guards import HoldState
+from boom_arc_controller.setpoint import SetpointSample
 
 __all__ = ["VALVE_NOT_APPLIED", "Command", "ControllerStage"]
 
@@ -55,15 +55,15 @@ class ControllerStage:
     """The control law behind the hold, monitor and re-engage rules.
 
     Args:
-        config: The law and its gains (supervisor.SupervisorConfig).
+        config: The law and its gains (bumpless_switch.LawConfig).
         dt_s: Control period (s).
 
     A command at the law's limit (``max_voltage_v`` of its configuration) is flagged
     ``saturated``.
     """
 
-    def __init__(self, config: SupervisorConfig, dt_s: float) -> None:
-        self.supervisor = ControllerSupervisor(config, dt_s)
+    def __init__(self, config: LawConfig, dt_s: float) -> None:
+        self.law = BumplessSwitch(config, dt_s)
         self.hold = HoldState()
         self.valve_not_applied = False
         """True while the driver does not apply the commands sent with enabled = true."""
@@ -71,9 +71,9 @@ class ControllerStage:
         """What the law commands (or would command, while it holds) this period (V)."""
         self._sent_enabled: deque[int] = deque(maxlen=SENT_REMEMBERED)
 
-    def reconfigure(self, config: SupervisorConfig) -> None:
+    def reconfigure(self, config: LawConfig) -> None:
         """New law or gains: applied bumplessly at the next run period."""
-        self.supervisor.request(config)
+        self.law.request(config)
 
     @property
     def mode(self) -> str:
@@ -109,9 +109,9 @@ class ControllerStage:
                                     request_valve=True)
         reengaged = self.hold.run()
         if reengaged:
-            self.supervisor.reengage(0.0)  # the valve had 0 V during the hold
-        u = self.shadow_v = self.supervisor.step(sample, y_m, p_load_pa)
-        return Command(u, True, abs(u) >= self.supervisor.max_voltage_v, False, reengaged)
+            self.law.reengage(0.0)  # the valve had 0 V during the hold
+        u = self.shadow_v = self.law.step(sample, y_m, p_load_pa)
+        return Command(u, True, abs(u) >= self.law.max_voltage_v, False, reengaged)
 
     def hold_period(self, reason: str, sample: SetpointSample | None = None,
                     y_m: float | None = None, p_load_pa: float | None = None,
@@ -121,13 +121,13 @@ class ControllerStage:
         ``y_m`` / ``p_load_pa``: a good state of the period (the observer follows it), else
         None. ``request_valve``: monitor (0 V with enabled = true).
         """
-        self.shadow_v = self.supervisor.hold_step(sample, y_m, p_load_pa)
+        self.shadow_v = self.law.hold_step(sample, y_m, p_load_pa)
         entered = self.hold.hold(reason)
         return Command(0.0, request_valve, False, entered, False)
 
     def reset_after_time_jump(self) -> None:
         """The clock jumped back: θ̂, integrator and observer restart; hold until good data."""
-        self.supervisor.reset_after_time_jump()
+        self.law.reset_after_time_jump()
         self._sent_enabled.clear()
         self.valve_not_applied = False
         self.hold.hold("clock jumped back")

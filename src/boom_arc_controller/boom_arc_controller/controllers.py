@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
-from .nominal import HydraulicModel, calibrate_suspension
-from .numeric import Ops
-from .setpoint import SetpointSample
+from boom_arc_controller.setpoint import SetpointSample
+from boom_model.array_ops import Ops
+from boom_model.nominal_model import HydraulicModel, calibrate_suspension
 
 __all__ = [
     "ArcConfig",

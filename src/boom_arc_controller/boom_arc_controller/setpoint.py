@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from math import comb
 from typing import Any
 
-from .nominal import DEG, SuspensionModel
-from .numeric import Ops
+from boom_model.array_ops import Ops
+from boom_model.nominal_model import DEG, SuspensionModel
 
 __all__ = ["ReengageBlend", "SetpointConfig", "SetpointGenerator", "SetpointSample"]
 

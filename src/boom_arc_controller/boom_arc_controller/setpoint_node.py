@@ -3,9 +3,9 @@
 Pairs ``/boom/roll`` (boom_msgs/RollEstimate) with ``/boom/cylinder/state`` of the same stamp
 and publishes ``/boom/cylinder/setpoint`` (boom_msgs/CylinderSetpoint) with that stamp. What
 is published each period (trajectory, cylinder at rest, restarts, the stroke limit) is decided
-by the ROS-free boom_arc_controller.setpoint_supervisor.SetpointSupervisor around the
+by the ROS-free boom_arc_controller.setpoint_stage.SetpointStage around the
 algorithm, boom_arc_controller.setpoint.SetpointGenerator; the input checks are
-boom_arc_controller.guard (docs/SAFETY_CONTROLLER.md).
+boom_arc_controller.input_guards (docs/SAFETY_CONTROLLER.md).
 
 Hold: the setpoint is published with ``valid = false`` (the controller then nulls the valve)
 when the roll estimate says ``valid = false``, or a roll or state message is bad (non-finite,
@@ -33,16 +33,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
-from boom_sensors import ros_intra as intra
-from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_params import declare_schema, diagnostics_message, run_node
-from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher, flush_views
-from boom_sensors.schema import Param, Schema
-from boom_sensors.stamp_pairing import StampPairer, stamp_ns
-
-from .guard import (
+from boom_arc_controller.input_guards import (
     Checked,
     Freshness,
     HoldState,
@@ -55,10 +46,18 @@ from .guard import (
     check_roll,
     guard_report,
 )
-from .nominal import SuspensionModel
-from .ros_time import JumpWatchedClock, restart_if_due
-from .setpoint import SetpointConfig
-from .setpoint_supervisor import SetpointSupervisor
+from boom_arc_controller.setpoint import SetpointConfig
+from boom_arc_controller.setpoint_stage import SetpointStage
+from boom_model.nominal_model import SuspensionModel
+from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
+from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
+from boom_ros_toolkit.ros_params import declare_schema, diagnostics_message, run_node
+from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
+from boom_ros_toolkit.schema import Param, Schema
+from boom_ros_toolkit.stamp_pairing import StampPairer, stamp_ns
 
 __all__ = ["SCHEMA", "SetpointNode", "main"]
 
@@ -105,7 +104,7 @@ SCHEMA = Schema(
 )
 
 RELIABLE = SUBSCRIBE_QOS
-"""Subscriptions (and tests): boom_sensors.ros_qos."""
+"""Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
 ROLL, STATE = 0, 1
 
 
@@ -116,13 +115,13 @@ def _setpoint_msg() -> CylinderSetpoint:
 
 
 class SetpointNode(Node):
-    """Thin wrapper around SetpointSupervisor and the input guards."""
+    """Thin wrapper around SetpointStage and the input guards."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("setpoint", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self.supervisor = SetpointSupervisor(v["control_period_s"], *self._make(v))
+        self.stage = SetpointStage(v["control_period_s"], *self._make(v))
         self.bounds = InputBounds()
         self.counters = RejectionCounters()
         self.hold = HoldState()
@@ -169,7 +168,7 @@ class SetpointNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         """New parameters; the generator inherits the old filter state (no bump)."""
-        self.supervisor.reconfigure(*self._make(values))
+        self.stage.reconfigure(*self._make(values))
         self.pub.set_view_rate(values["view_rate_hz"])
         self.values = values
 
@@ -180,7 +179,7 @@ class SetpointNode(Node):
 
     def _reset_after_jump(self, now_ns: int) -> None:
         self.time_jumps += 1
-        self.supervisor.reset()
+        self.stage.reset()
         self.pairer = self._new_pairer()
         self._last_out_ns = -1
         self._applied_ns = -1
@@ -222,11 +221,11 @@ class SetpointNode(Node):
         problem = checked.problem
         self.pairer.put(slot, checked)
         if problem is None and slot == STATE:
-            self.supervisor.stroke_measured(msg.position_m)
+            self.stage.stroke_measured(msg.position_m)
         if key > self._last_out_ns and self._fresh[1 - slot].stale(now):
             ran = False
             if slot == ROLL:
-                ran = self.supervisor.roll_without_state(msg.roll_rad if problem is None else None)
+                ran = self.stage.roll_without_state(msg.roll_rad if problem is None else None)
             self._publish_hold(msg.header.stamp, key, f"{('roll', 'state')[1 - slot]} stale",
                                filter_ran=ran)
 
@@ -237,7 +236,7 @@ class SetpointNode(Node):
         for slot, what in ((STATE, "state"), (ROLL, "roll")):  # the root cause first
             if self._fresh[slot].stale(now):
                 if slot == STATE:
-                    self.supervisor.without_state()
+                    self.stage.without_state()
                 stamp = self.get_clock().now().to_msg()
                 self._publish_hold(stamp, now, f"{what} stale")
                 return
@@ -253,16 +252,16 @@ class SetpointNode(Node):
         roll, state = roll_c.msg, state_c.msg
         y = state.position_m
         if state_c.problem is not None:
-            self.supervisor.without_state()
+            self.stage.without_state()
             self._publish_hold(roll.header.stamp, key, str(state_c.problem))
             return
         if roll_c.problem is not None:
-            self.supervisor.without_roll(y)  # d̂ stays right for the restart
+            self.stage.without_roll(y)  # d̂ stays right for the restart
             self._publish_hold(roll.header.stamp, key, str(roll_c.problem), position_m=y)
             return
-        sp = self.supervisor.step(roll.roll_rad, y, self._engaged and not self.hold.holding)
+        sp = self.stage.step(roll.roll_rad, y, self._engaged and not self.hold.holding)
         # a new message each period: one on the in-process bus is shared with its
-        # receivers and must not change after it went out (boom_sensors.ros_intra)
+        # receivers and must not change after it went out (boom_ros_toolkit.ros_intra)
         out = self._out = _setpoint_msg()
         out.header.stamp = roll.header.stamp
         out.position_m = sp.position_m
@@ -280,7 +279,7 @@ class SetpointNode(Node):
 
     def _publish_hold(self, stamp: Any, key: int, reason: str,
                       position_m: float | None = None, filter_ran: bool = False) -> None:
-        self.supervisor.held(filter_ran)  # restart the filter at the next good pair unless it ran
+        self.stage.held(filter_ran)  # restart the filter at the next good pair unless it ran
         held = self._out.position_m
         out = self._out = _setpoint_msg()  # new each time, as in _on_pair
         out.header.stamp = stamp

@@ -26,7 +26,7 @@ Equations (derived in docs/MODEL.md):
     boom      I ψ̈_b = τ − k_g ψ_b − c_a ψ̇_b  (k_g = M g L: pendulum gravity)
     piston    m ÿ = A (P_A − P_B) − F_f − τ/r + f + F_stop
 
-The step function is written once against an Ops namespace (boom_arc_controller.numeric), so
+The step function is written once against an Ops namespace (boom_model.array_ops), so
 it runs on floats (one run) or numpy arrays (a batch of runs with per-run parameters).
 """
 
@@ -37,13 +37,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from boom_arc_controller.kinematics import SuspensionGeometry
-from boom_arc_controller.nominal import (
+from boom_model.array_ops import Ops
+from boom_model.kinematics import SuspensionGeometry
+from boom_model.nominal_model import (
     BOOM_INERTIA_KG_M2,
     HydraulicModel,
     calibrate_suspension,
 )
-from boom_arc_controller.numeric import Ops
 
 __all__ = [
     "N_STATES",
@@ -87,7 +87,7 @@ class PlantParams:
     Use ``from_scales`` to offset the truth from the nominal model as a scenario asks.
     """
 
-    # --- hydraulics (nominal values from boom_arc_controller.nominal.HydraulicModel)
+    # --- hydraulics (nominal values from boom_model.nominal_model.HydraulicModel)
     area_m2: float = HydraulicModel.area_m2
     supply_pressure_pa: float = HydraulicModel.supply_pressure_pa
     return_pressure_pa: float = HydraulicModel.return_pressure_pa

@@ -38,32 +38,33 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
-from boom_arc_controller.numeric import SCALAR_OPS
+from boom_model.array_ops import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
-from boom_sensors import ros_intra as intra
-from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_clock import time_of_ns
-from boom_sensors.ros_params import ParameterError, declare_schema, init_ros
-from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher, flush_context_views, flush_views
-from boom_sensors.schema import Param, Schema, greater_than
-
-from .lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
-from .plant import PlantParams
-from .profiles import ZeroProfile
-from .rig import SimulatedRig
-from .run_stats import RunStats
-from .scenario import load_scenario
-from .sensors import SensorLayout
-from .simulate import input_signals
+from boom_plant_sim.lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
+from boom_plant_sim.plant import PlantParams
+from boom_plant_sim.profiles import ZeroProfile
+from boom_plant_sim.rig import SimulatedRig
+from boom_plant_sim.run_stats import RunStats
+from boom_plant_sim.scenario import load_scenario
+from boom_plant_sim.scenario_files import find_scenario
+from boom_plant_sim.sensor_models import SensorLayout
+from boom_plant_sim.signals import input_signals
+from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.ros_messages import time_of_ns
+from boom_ros_toolkit.ros_params import ParameterError, declare_schema, init_ros
+from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_ros_toolkit.ros_view import ViewedPublisher, flush_context_views, flush_views
+from boom_ros_toolkit.schema import Param, Schema, greater_than
 
 __all__ = ["SCHEMA", "PlantSimNode", "main", "stamp_of", "time_msg"]
 
 SCHEMA = Schema(
     node="plant_sim",
     params=(
-        Param("scenario", "", "scenario YAML file (docs/SCENARIOS.md); relative paths are "
-              "resolved from the working directory", read_only=True),
+        Param("scenario", "", "scenario YAML file (docs/SCENARIOS.md), relative to the working "
+              "directory, or the name of a shipped one (paper_tc1, faults/tc1_stuck: "
+              "boom_plant_sim's scenarios/)", read_only=True),
         Param("mode", "lockstep", "lockstep: advance when the command arrived; realtime: "
               "wall-clock timer", choices=("lockstep", "realtime"), read_only=True),
         Param("duration_s", 0.0, "run length; 0 = the scenario's duration_s", unit="s",
@@ -97,7 +98,7 @@ SCHEMA = Schema(
 )
 
 RELIABLE = SUBSCRIBE_QOS
-"""Subscriptions (and tests): boom_sensors.ros_qos."""
+"""Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
 LASER_MIN_M, LASER_MAX_M = 0.05, 12.0
 """Banner LTF12 measuring range used in the Range messages [datasheet order of magnitude]."""
 
@@ -148,7 +149,7 @@ class PlantSimNode(Node):
             overrides["seed"] = v["seed"]
         if v["control_period_s"] > 0.0:
             overrides["control_period_s"] = v["control_period_s"]
-        self.scenario = load_scenario(v["scenario"], overrides or None)
+        self.scenario = load_scenario(find_scenario(v["scenario"]), overrides or None)
         sc = self.scenario
         self.dt = sc.control_period_s
         self.signals = input_signals(sc)
@@ -177,7 +178,7 @@ class PlantSimNode(Node):
                                   RELIABLE)
         # the messages of the current period (the start-up handshake sends them again); new
         # ones every period: a message on the in-process bus is shared with its receivers
-        # and must not change after it went out (boom_sensors.ros_intra)
+        # and must not change after it went out (boom_ros_toolkit.ros_intra)
         self._msgs: tuple[Clock, Range, Range, CylinderState] = (
             Clock(), _range_msg("boom_height_left"), _range_msg("boom_height_right"),
             _state_msg())

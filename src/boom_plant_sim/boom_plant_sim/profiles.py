@@ -35,7 +35,7 @@ from typing import Final, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
-from .errors import ScenarioError
+from boom_plant_sim.errors import ScenarioError
 
 __all__ = [
     "ISO8608_GD_N0_M3",

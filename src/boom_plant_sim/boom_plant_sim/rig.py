@@ -1,24 +1,27 @@
 """The simulated rig, one control period at a time: truth plant, platform inputs and sensors.
 
-Used by the offline loop (boom_plant_sim.simulate) and by the plant simulator node, so both
+Used by the offline loop (boom_sim.simulate) and by the plant simulator node, so both
 produce the same samples from the same scenario and seed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from boom_arc_controller.numeric import Ops
-
-from .plant import initial_state, make_step
-from .scenario import SensorConfig
-from .sensors import N_NOISE_CHANNELS, NOISE_BLOCK, NoiseSource, SensorLayout, boom_distances
-
-if TYPE_CHECKING:  # simulate imports this module
-    from .simulate import InputSignals
+from boom_model.array_ops import Ops
+from boom_plant_sim.plant import initial_state, make_step
+from boom_plant_sim.scenario import SensorConfig
+from boom_plant_sim.sensor_models import (
+    N_NOISE_CHANNELS,
+    NOISE_BLOCK,
+    NoiseSource,
+    SensorLayout,
+    boom_distances,
+)
+from boom_plant_sim.signals import InputSignals
 
 __all__ = ["RigSample", "SimulatedRig"]
 
@@ -56,7 +59,7 @@ class SimulatedRig:
 
     Args:
         ops: SCALAR_OPS for one run, ARRAY_OPS for a batch.
-        signals: boom_plant_sim.simulate.InputSignals of the scenario.
+        signals: boom_plant_sim.signals.InputSignals of the scenario.
         params: PlantParams (or a namespace of per-run arrays for a batch).
         sensors: Noise, quantisation and dropouts.
         seeds: One noise seed per run.

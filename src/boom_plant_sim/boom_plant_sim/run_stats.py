@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import indices, window_mask
+from boom_model.metrics import indices, window_mask
 
 __all__ = ["RunStats"]
 

@@ -30,8 +30,8 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-from .errors import ScenarioError
-from .profiles import (
+from boom_plant_sim.errors import ScenarioError
+from boom_plant_sim.profiles import (
     ISO8608_GD_N0_M3,
     BoundedProfile,
     Csv,

@@ -2,7 +2,7 @@
 
 Subscribes one sensor_msgs/Range topic per sensor (``sensor_topic_prefix`` + name; defaults
 ``/boom/height/left`` and ``/boom/height/right``), gathers the readings of one control period
-(equal ``header.stamp``; `boom_sensors.stamp_pairing.LiveSlotPairer`, which also completes a
+(equal ``header.stamp``; `boom_ros_toolkit.stamp_pairing.LiveSlotPairer`, which also completes a
 period without a sensor that went silent) and publishes ``/boom/roll`` (boom_msgs/RollEstimate,
 same stamp, frame "boom").
 
@@ -49,14 +49,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import Range
 
 from boom_msgs.msg import RollEstimate
-from boom_sensors import ros_intra as intra
-from boom_sensors.clock_jump import LeftoverFilter
-from boom_sensors.decimation import view_rate_param
-from boom_sensors.ros_clock import JumpWatchedClock, now_ns_of
-from boom_sensors.ros_params import declare_schema_or_destroy, run_node
-from boom_sensors.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_sensors.ros_view import ViewedPublisher, flush_views
-from boom_sensors.schema import Param, Schema, topic_name_problem
+from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.clock_jump import LeftoverFilter
+from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.ros_clock import JumpWatchedClock, now_ns_of
+from boom_ros_toolkit.ros_params import declare_schema_or_destroy, run_node
+from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
+from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
+from boom_ros_toolkit.schema import Param, Schema, topic_name_problem
+from boom_ros_toolkit.stamp_pairing import LiveSlotPairer, stamp_ns
 from boom_sensors.sensor_health import (
     EstimateSample,
     HealthConfig,
@@ -64,7 +65,6 @@ from boom_sensors.sensor_health import (
     RawReading,
     diagnostic_reports,
 )
-from boom_sensors.stamp_pairing import LiveSlotPairer, stamp_ns
 
 __all__ = [
     "FRAME_ID",
@@ -188,7 +188,7 @@ SCHEMA = Schema(
 )
 
 QOS = SUBSCRIBE_QOS
-"""Subscriptions (and tests): boom_sensors.ros_qos."""
+"""Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
 FRAME_ID = "boom"
 
 

@@ -40,7 +40,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-from .typestore import typestore
+from boom_tools.typestore import typestore
 
 __all__ = [
     "COMPRESSIONS",
@@ -95,8 +95,8 @@ class BagError(RuntimeError):
 
 
 PUBLISH_DEPTH = 200
-"""History depth of the graph's publishers (boom_sensors.ros_qos.PUBLISH_DEPTH; this module
-imports no ROS; tests/tools/test_bag_cli.py checks they agree)."""
+"""History depth of the graph's publishers (boom_ros_toolkit.ros_qos.PUBLISH_DEPTH; this module
+imports no ROS; tests/boom_bringup/test_ros_bag_cli.py checks they agree)."""
 
 
 def graph_qos(depth: int = PUBLISH_DEPTH) -> Qos:

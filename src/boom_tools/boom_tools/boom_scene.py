@@ -9,7 +9,7 @@ Dimensions (schematic where the paper gives no figure):
   beam; the two height sensors at y = ±13 m (config/roll_estimator.yaml, SensorLayout:
   1 m in from the tips);
 - nozzles every 0.5 m [CHOSEN: the usual spacing of field-sprayer booms, and the spacing the
-  plant's 0.5 m nominal height is chosen for, boom_plant_sim.sensors.SensorLayout], i.e. 56
+  plant's 0.5 m nominal height is chosen for, boom_plant_sim.sensor_models.SensorLayout], i.e. 56
   nozzles at y = ±0.25, ±0.75, ..., ±13.75 m, each covering its 0.5 m strip of the 28 m swath;
 - boom centre 0.5 m above the target at rest (SensorLayout.nominal_height_m), hanging from the
   pendulum pivot O 0.82 m higher (docs/MODEL.md: pendulum length L = 0.82 m); the rod is drawn

@@ -2,7 +2,7 @@
 
 The parts of the rerun_view node that need neither: its parameter schema, the entity paths,
 the topics it reads and the background logging thread (the stamp decimation is
-boom_sensors.decimation).
+boom_ros_toolkit.decimation).
 
 The rerun_view node (rerun_view_node.py) only queues what its polls take: the /view copies'
 samples (numbers by field) or, for a replayed bag, the topics' serialized messages; when a
@@ -25,10 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from boom_sensors.decimation import VIEW_SUFFIX, GridDecimator
-from boom_sensors.schema import Param, Schema
-
-from .traces import PLATFORM_DOFS, Channel
+from boom_ros_toolkit.decimation import VIEW_SUFFIX, GridDecimator
+from boom_ros_toolkit.schema import Param, Schema
+from boom_tools.traces import PLATFORM_DOFS, Channel
 
 __all__ = [
     "COHERENCE_POLLS",
@@ -65,7 +64,7 @@ def view_topics(sources: str, decimated: bool) -> dict[str, str]:
     """Topic to subscribe -> the graph topic it stands for, for a ``sources`` set.
 
     The publisher of every topic of ``SOURCES`` also sends a decimated copy on
-    ``<topic>/view`` (boom_sensors.ros_view, ``view_rate_hz`` of each node; the 100 Hz status
+    ``<topic>/view`` (boom_ros_toolkit.ros_view, ``view_rate_hz`` of each node; the 100 Hz status
     and platform motion too, which the view would otherwise read at twice the rate it logs).
     With ``decimated`` every topic is read from its ``/view`` copy, so the view reads no
     2 kHz topic and, at the default rates (its ``rate_hz`` and the nodes' ``view_rate_hz``
@@ -155,7 +154,7 @@ class SampleGate:
     """Which samples of the trigger topic the live view logs, and when (no ROS).
 
     A sample is logged when it is new and falls due on the view's grid (at most one per
-    ``period_ns`` of stamp time, boom_sensors.decimation.GridDecimator); the other topics'
+    ``period_ns`` of stamp time, boom_ros_toolkit.decimation.GridDecimator); the other topics'
     samples of the same grid interval or earlier go with it (the rerun_view node's join).
     With ``coherent`` (the batched /view copies) a sample is held back while another
     control-rate topic's newest sample lies in an earlier grid interval than the sample's, for

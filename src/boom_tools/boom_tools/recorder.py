@@ -16,10 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from boom_sensors.schema import Param, Schema, topic_name_problem
-
-from .bag_io import GRAPH_TOPICS, SplitBagWriter, TopicSpec
-from .typestore import typestore
+from boom_ros_toolkit.schema import Param, Schema, topic_name_problem
+from boom_tools.bag_io import GRAPH_TOPICS, SplitBagWriter, TopicSpec
+from boom_tools.typestore import typestore
 
 __all__ = ["SCHEMA", "RecorderCounters", "default_bag_name", "parse_topics", "writer_for"]
 

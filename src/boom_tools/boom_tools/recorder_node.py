@@ -19,7 +19,6 @@ and written to the bag's metadata.
 
 from __future__ import annotations
 
-import importlib
 import sqlite3
 import sys
 import time
@@ -39,7 +38,8 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from boom_sensors.ros_params import (
+from boom_ros_toolkit.ros_messages import message_class
+from boom_ros_toolkit.ros_params import (
     ParameterError,
     declare_schema,
     diagnostics_message,
@@ -47,21 +47,14 @@ from boom_sensors.ros_params import (
     make_node,
     noted_signals,
 )
+from boom_tools.bag_io import PARAMETERS_KEY, BagError, SplitBagWriter, check_writable
+from boom_tools.recorder import SCHEMA, RecorderCounters, default_bag_name, writer_for
 
-from .bag_io import PARAMETERS_KEY, BagError, SplitBagWriter, check_writable
-from .recorder import SCHEMA, RecorderCounters, default_bag_name, writer_for
-
-__all__ = ["SCHEMA", "RecorderNode", "main", "message_class"]
+__all__ = ["SCHEMA", "RecorderNode", "main"]
 
 STORAGE_ERRORS = (OSError, sqlite3.Error)
 """What writing a bag raises when the disk fills or the file goes: OSError (MCAP, metadata),
 sqlite3.Error (sqlite3 storage, e.g. 'database or disk is full')."""
-
-
-def message_class(msgtype: str) -> Any:
-    """The rosidl Python class of ``pkg/msg/Name``."""
-    pkg, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 class _ParamFetch:

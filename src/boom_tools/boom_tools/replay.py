@@ -22,9 +22,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from boom_sensors.schema import Param, Schema
-
-from .bag_io import BagError, BagMessage
+from boom_ros_toolkit.schema import Param, Schema
+from boom_tools.bag_io import BagError, BagMessage
 
 __all__ = ["SCHEMA", "Event", "Player", "select_topics"]
 

@@ -31,12 +31,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from boom_sensors.ros_clock import time_of_ns
-from boom_sensors.ros_params import ParameterError, declare_schema, init_ros, make_node
-
-from .bag_io import BagError, check_bag_types, read_messages
-from .recorder_node import message_class
-from .replay import SCHEMA, Player, select_topics
+from boom_ros_toolkit.ros_messages import message_class, time_of_ns
+from boom_ros_toolkit.ros_params import ParameterError, declare_schema, init_ros, make_node
+from boom_tools.bag_io import BagError, check_bag_types, read_messages
+from boom_tools.replay import SCHEMA, Player, select_topics
 
 __all__ = ["SCHEMA", "ReplayNode", "main"]
 

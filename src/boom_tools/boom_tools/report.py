@@ -12,7 +12,7 @@ Figures (matplotlib, Agg backend, PNG at 120 dpi):
 plus ``indices.json`` / ``indices.csv`` (M_e, μ, σ of the roll to target over the window, in
 degrees, and the largest |y − y_d| in the window) and ``report.html``: one self-contained page
 (the PNGs inlined as data: URIs, no external file). The indices are those of
-boom_plant_sim.metrics, the same code that boom-sim and the plant node use.
+boom_model.metrics, the same code that boom-sim and the plant node use.
 """
 
 from __future__ import annotations
@@ -28,9 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from boom_plant_sim.metrics import window_mask
-
-from .traces import BoomTrace, TraceError
+from boom_model.metrics import window_mask
+from boom_tools.traces import BoomTrace, TraceError
 
 __all__ = ["FIGURES", "ReportRow", "index_rows", "markdown_table", "write_report"]
 

@@ -24,10 +24,9 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
-from boom_arc_controller.controllers import CONTROLLER_NAMES
 from boom_plant_sim.errors import ScenarioError
-
-from .traces import BoomTrace, TraceError
+from boom_sim.simulate import CONTROLLER_NAMES
+from boom_tools.traces import BoomTrace, TraceError
 
 __all__ = ["main", "simulated_trace"]
 
@@ -62,15 +61,14 @@ def _staged(out: Path, is_dir: bool) -> Iterator[Path]:
 
 def simulated_trace(scenario_path: str, controller: str, duration_s: float | None = None,
                     seed: int | None = None) -> BoomTrace:
-    """One offline run (boom_plant_sim.simulate) as a trace, with the scenario's window.
+    """One offline run (boom_sim.simulate) as a trace, with the scenario's window.
 
     A --duration-s shorter than the scenario's metrics window falls back to the default
     window rule (as boom-sim does).
     """
     from boom_plant_sim.scenario import load_scenario
-    from boom_plant_sim.simulate import simulate
-
-    from .traces import from_simulation
+    from boom_sim.simulate import simulate
+    from boom_tools.traces import from_simulation
 
     overrides: dict[str, object] = {}
     if seed is not None:
@@ -96,7 +94,7 @@ def _controllers(text: str) -> list[str]:
 
 
 def _load_traces(args: argparse.Namespace) -> tuple[list[BoomTrace], str]:
-    from .traces import from_bag
+    from boom_tools.traces import from_bag
 
     if args.bags and args.scenario:
         raise CliError("give either bags or --scenario, not both")
@@ -115,7 +113,7 @@ def _load_traces(args: argparse.Namespace) -> tuple[list[BoomTrace], str]:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import markdown_table, write_report
+    from boom_tools.report import markdown_table, write_report
 
     traces, what = _load_traces(args)
     out = Path(args.out)
@@ -127,8 +125,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_to_rrd(args: argparse.Namespace) -> int:
-    from .rerun_adapter import RerunAdapter
-    from .traces import from_bag
+    from boom_tools.rerun_adapter import RerunAdapter
+    from boom_tools.traces import from_bag
 
     if bool(args.bag) == bool(args.scenario):
         raise CliError("give a bag, or --scenario FILE --controller C")
@@ -151,7 +149,7 @@ def cmd_to_rrd(args: argparse.Namespace) -> int:
 
 
 def cmd_sim_bag(args: argparse.Namespace) -> int:
-    from .traces import write_bag
+    from boom_tools.traces import write_bag
 
     if args.every < 1:
         raise CliError(f"--every {args.every}: must be >= 1")

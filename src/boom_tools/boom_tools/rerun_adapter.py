@@ -26,9 +26,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from .boom_scene import BoomScene
-from .live_view import SERIES_PATHS, TIMELINE, LiveSample, samples_to_channels
-from .traces import PLATFORM_DOFS, BoomTrace, Channel
+from boom_tools.boom_scene import BoomScene
+from boom_tools.live_view import SERIES_PATHS, TIMELINE, LiveSample, samples_to_channels
+from boom_tools.traces import PLATFORM_DOFS, BoomTrace, Channel
 
 __all__ = ["DEFAULT_URL", "RerunAdapter", "blueprint", "read_rrd"]
 

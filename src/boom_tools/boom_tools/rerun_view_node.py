@@ -5,7 +5,7 @@ graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES) on a helper
 executor spins, so no Python callback runs per message; a polling thread takes what came.
 
 - With ``decimated`` (the default) it reads the ``<topic>/view`` copies that the nodes publish
-  (boom_sensors.ros_view): no topic of the graph gets a reader, and each copy comes as
+  (boom_ros_toolkit.ros_view): no topic of the graph gets a reader, and each copy comes as
   boom_msgs/ViewBatch messages of 0.2 s of stamp time (10 samples at 50 Hz, each the numbers
   the view shows of one message, FIELDS), so the graph sends the view 35 messages a second.
   The poll runs ``poll_hz`` times a second (wall time) and takes every batch that came
@@ -17,7 +17,7 @@ executor spins, so no Python callback runs per message; a polling thread takes w
 The samples of each topic wait in stamp order. The trigger topic's (/sim/truth, or /boom/roll
 without it) are joined with the other topics' samples of the same grid interval or earlier
 and offered in order when new and due (at most ``rate_hz`` per second of stamp time,
-boom_sensors.decimation.GridDecimator); with ``decimated``, a sample that another control-rate
+boom_ros_toolkit.decimation.GridDecimator); with ``decimated``, a sample that another control-rate
 topic has not reached yet waits for at most COHERENCE_POLLS polls (the rule is
 boom_tools.live_view.SampleGate). Offered samples go to the logging thread through a bounded
 queue (a full queue drops and counts, never blocks). The logging thread converts (and
@@ -58,11 +58,10 @@ from boom_msgs.msg import (
     ValveCommand,
     ViewBatch,
 )
-from boom_sensors.decimation import VIEW_FIELDS, batch_rows, field_reader, period_ns_of
-from boom_sensors.ros_params import ParameterError, declare_schema_or_destroy, run_node
-from boom_sensors.ros_view import type_name
-
-from .live_view import (
+from boom_ros_toolkit.decimation import VIEW_FIELDS, batch_rows, field_reader, period_ns_of
+from boom_ros_toolkit.ros_params import ParameterError, declare_schema_or_destroy, run_node
+from boom_ros_toolkit.ros_view import type_name
+from boom_tools.live_view import (
     CONTROL_RATE,
     SCHEMA,
     BackgroundLogger,
@@ -70,7 +69,7 @@ from .live_view import (
     SampleGate,
     view_topics,
 )
-from .traces import PLATFORM_DOFS
+from boom_tools.traces import PLATFORM_DOFS
 
 __all__ = ["FIELDS", "SCHEMA", "RerunViewNode", "main", "sample_from_messages",
            "sample_from_values", "stamp_ns"]
@@ -176,7 +175,7 @@ class RerunViewNode(Node):
         self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
         if adapter_factory is None:
-            from .rerun_adapter import RerunAdapter
+            from boom_tools.rerun_adapter import RerunAdapter
 
             def adapter_factory(values: dict[str, Any]) -> Any:
                 return RerunAdapter(

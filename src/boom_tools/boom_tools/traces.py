@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from boom_plant_sim.metrics import Indices, indices, window_mask
+from boom_model.metrics import Indices, indices, window_mask
 
 __all__ = [
     "PLATFORM_DOFS",
@@ -157,7 +157,7 @@ class BoomTrace:
         return t0, t1
 
     def roll_indices(self, window_s: tuple[float, float]) -> Indices:
-        """M_e, μ, σ of the roll to target over the window, in rad (boom_plant_sim.metrics)."""
+        """M_e, μ, σ of the roll to target over the window, in rad (boom_model.metrics)."""
         ch = self["roll_to_target_rad"]
         sel = window_mask(ch.t_s, *window_s)
         if not np.any(sel):
@@ -183,7 +183,7 @@ def from_simulation(
     result: Any, scenario: Any, controller: str, label: str | None = None,
     duration_s: float | None = None,
 ) -> BoomTrace:
-    """Trace of an offline run (boom_plant_sim.simulate.simulate's RunResult).
+    """Trace of an offline run (boom_sim.simulate.simulate's RunResult).
 
     The simulator's trace has one row per control period; the platform's pitch, yaw and
     translations are sampled from the scenario's profiles on the same grid.
@@ -227,8 +227,8 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
         TraceError: The bag cannot be opened, has a read topic of a wrong or mismatched type
             (the message names the topic and the type) or holds no roll topic.
     """
-    from .bag_io import BagError, check_bag_types, read_messages, read_topics
-    from .typestore import typestore
+    from boom_tools.bag_io import BagError, check_bag_types, read_messages, read_topics
+    from boom_tools.typestore import typestore
 
     bag = Path(path)
     cols: dict[str, tuple[list[float], list[Any]]] = {}
@@ -332,7 +332,7 @@ def write_bag(
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from .typestore import typestore
+    from boom_tools.typestore import typestore
 
     if every < 1:
         raise ValueError(f"every = {every}: must be >= 1")

@@ -1,0 +1,99 @@
+"""boom-params: the parameter tables and config files of the nodes, from their schemas.
+
+    boom-params table controller              # one node's table, docs/PARAMETERS.md's format
+    boom-params update docs/PARAMETERS.md     # rewrite every node's table in the file
+    boom-params yaml controller               # the node's config file with every default
+
+``update`` rewrites the table of every ``## <node> (<package>)`` section of the file from the
+node's schema (prose around the tables is kept) and appends a section for a node that has none
+yet. The nodes and their schema modules come from the node registry (boom_bringup.registry).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from boom_bringup import registry
+
+TYPES = {bool: "bool", int: "integer", float: "double", str: "string", tuple: "double[]"}
+
+
+def table(module: str) -> str:
+    """The Markdown parameter table of the schema (``SCHEMA``) in ``module``."""
+    schema = importlib.import_module(module).SCHEMA
+    lines = ["| name | type | default | unit | range | description |", "|---|---|---|---|---|---|"]
+    for p in schema.params:
+        d = p.default
+        default = (f'"{d}"' if isinstance(d, str) else ("true" if d is True else "false")
+                   if isinstance(d, bool) else (f"[{', '.join(f'{x:g}' for x in d)}]"
+                                                if isinstance(d, tuple) else f"{d!r}"))
+        allowed = p.allowed(with_unit=False).removeprefix("a finite number in ").removeprefix(
+            "an integer in ")
+        desc = p.description.replace("|", "\\|")
+        if desc[0].isascii():
+            desc = desc[0].upper() + desc[1:]
+        desc = desc + ("" if desc.endswith(".") else ".") + (" Read-only." if p.read_only else "")
+        lines.append(f"| `{p.name}` | {TYPES[type(d)]} | `{default}` | {p.unit or '—'} | "
+                     f"{allowed} | {desc} |")
+    return "\n".join(lines)
+
+
+def update(path: Path) -> list[str]:
+    """Rewrite every node's table in ``path``; return the names of the sections appended."""
+    text = path.read_text(encoding="utf-8")
+    appended = []
+    for spec in registry.NODES:
+        node, pkg = spec.name, spec.package
+        new = table(spec.params_module)
+        head = f"## {node} ({pkg})"
+        if head not in text:
+            text = (text.rstrip("\n") + f"\n\n{head}\n\n`ros2 run {pkg} {node} --ros-args "
+                    f"--params-file config/{node}.yaml`.\n\n{new}\n")
+            appended.append(node)
+            continue
+        start = text.index(head)
+        end = text.find("\n## ", start + len(head))
+        end = len(text) if end < 0 else end
+        section = re.sub(r"(?m)^\| name \| type .*\n(?:^\|.*\n?)*", new + "\n",
+                         text[start:end], count=1)
+        text = text[:start] + section + text[end:]
+    path.write_text(text, encoding="utf-8")
+    return appended
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom-params console script."""
+    ap = argparse.ArgumentParser(prog="boom-params", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    names = [n.name for n in registry.NODES]
+    for name, what in (("table", "print the node's parameter table"),
+                       ("yaml", "print the node's config file with every default")):
+        sp = sub.add_parser(name, help=what)
+        sp.add_argument("node", choices=names)
+    sp = sub.add_parser("update", help="rewrite every node's table in a Markdown file")
+    sp.add_argument("file", nargs="?", default="docs/PARAMETERS.md")
+    args = ap.parse_args(argv)
+    if args.command == "update":
+        target = Path(args.file)
+        if not target.is_file():
+            print(f"boom-params: error: {target}: no such file", file=sys.stderr)
+            return 2
+        added = update(target)
+        print(f"boom-params: updated {target}" + (f"; appended {', '.join(added)}" if added
+                                                  else ""))
+        return 0
+    module = registry.node_spec(args.node).params_module
+    if args.command == "table":
+        print(table(module))
+    else:
+        print(importlib.import_module(module).SCHEMA.to_yaml(), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,479 @@
+"""boom_graph: bring the whole node graph up from config/, run a scenario, report the indices.
+
+ros2 launch is not installable from PyPI, so this is the bring-up command:
+
+    boom_graph run     --scenario scenarios/paper_tc1.yaml --controller arc [--processes]
+    boom_graph compare --scenario scenarios/paper_tc1.yaml        (ARC vs PI vs passive)
+    boom_graph run     --scenario ... --record runs/tc1 [--record-topics "/boom/roll ..."]
+    boom_graph run     --scenario ... --standby      (a hot-standby controller, docs/SAFETY.md)
+
+Nodes: roll_estimator (boom_sensors), setpoint, controller, valve_driver (boom_arc_controller),
+plant_sim (boom_plant_sim); each gets ``--params-file config/<node>.yaml``. By default all five
+run in this process on one rclpy EventsExecutor, and the messages between them go by function
+call where only they read a topic (boom_ros_toolkit.ros_intra, docs/GRAPH.md; ``--no-intra-process``
+sends everything through DDS); ``--processes`` starts each as its own process
+(the console scripts ros2 run would start), stops them all on Ctrl-C and exits non-zero if a
+node dies. The graph runs on its own ROS domain (``--domain-id``, default 77) so that it does
+not meet other graphs on the machine. ``--record BAG`` adds the recorder (boom_tools) with
+``config/recorder.yaml``: in one process it is created before the other nodes, so the bag holds
+the run from period 0 (docs/RECORDING.md). ``--standby`` adds a second controller
+(``controller_standby``: the controller executable renamed and remapped, with
+``config/controller.yaml``'s values) and the command_mux in front of the valve driver
+(``config/command_mux.yaml``; the driver then listens to the mux): if the primary controller
+dies, the standby's commands take over (docs/SAFETY.md "Hot standby").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from boom_arc_controller.controllers import CONTROLLER_NAMES
+from boom_bringup import registry
+from boom_plant_sim.scenario_files import find_scenario
+
+__all__ = ["NODES", "STANDBY_NODES", "Graph", "main", "run_in_process", "run_in_processes",
+           "standby_setup"]
+
+NODES = tuple((n.name, n.node_module, n.node_class) for n in registry.GRAPH)
+"""(name, module, class) of the graph's nodes, in creation order (boom_bringup.registry)."""
+
+
+_SIGNALLED: list[int] = []
+"""SIGINT/SIGTERM that `main` received; the run loops stop at their next turn (`_stop_check`).
+
+A handler that only notes the signal, so that no KeyboardInterrupt lands in the middle of a
+callback (a bag write), and SIGTERM stops a run as Ctrl-C does: the loop ends, the graph is
+closed, the recorder takes what is queued and closes its bag (tests/system/test_graph.py)."""
+
+
+def _stop_check() -> None:
+    if _SIGNALLED:
+        raise KeyboardInterrupt
+
+
+STANDBY_NODES = tuple((n.name, n.node_module, n.node_class) for n in registry.STANDBY)
+"""What ``standby=True`` adds: a second controller and the command mux."""
+
+
+def standby_setup(
+    config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None
+) -> tuple[dict[str, list[str]], dict[str, dict[str, Any]]]:
+    """ROS arguments and parameter values of the hot-standby set-up.
+
+    Returns ``(remaps, params)``: per node name the ``-r`` remapping arguments, and
+    ``overrides`` with the set-up's values added. The standby controller is the ``controller``
+    executable renamed ``controller_standby`` with its command and status topics remapped; its
+    parameters are ``config/controller.yaml``'s values (that file's key is ``controller``, so
+    it does not apply to the renamed node by itself), then the primary's overrides (the same
+    law), ``follow_node: /controller`` (it copies the primary's run-time parameter changes),
+    then its own. The valve driver listens to the mux.
+    """
+    import yaml
+
+    from boom_arc_controller.command_mux_node import SCHEMA as MUX
+
+    given = overrides or {}
+    mux = MUX.defaults()
+    mux_file = config_dir / "command_mux.yaml"
+    if mux_file.is_file():
+        mux.update(yaml.safe_load(mux_file.read_text())["command_mux"]["ros__parameters"])
+    mux.update(given.get("command_mux", {}))
+    if mux["primary_topic"] != "/boom/valve/command":
+        raise ValueError(f"command_mux.primary_topic = {mux['primary_topic']!r}: with "
+                         f"--standby it must be the controller's '/boom/valve/command'")
+    ctrl = yaml.safe_load((config_dir / "controller.yaml").read_text())
+    remaps = {"controller_standby": [
+        "-r", "__node:=controller_standby",
+        "-r", f"/boom/valve/command:={mux['standby_topic']}",
+        "-r", "/boom/controller/status:=/boom/controller_standby/status"]}
+    params = _merge({"valve_driver": {"command_topic": mux["output_topic"]}}, given)
+    params["controller_standby"] = {**ctrl["controller"]["ros__parameters"],
+                                    **given.get("controller", {}),
+                                    "follow_node": "/controller",
+                                    **given.get("controller_standby", {})}
+    return remaps, params
+
+
+def _plant_overrides(
+    scenario: str, duration_s: float | None, metrics_out: str, mode: str
+) -> dict[str, Any]:
+    out: dict[str, Any] = {"scenario": str(find_scenario(scenario).resolve()),
+                           "metrics_out": metrics_out,
+                           "mode": mode}
+    if duration_s is not None:
+        out["duration_s"] = float(duration_s)
+    return out
+
+
+class Graph:
+    """All five nodes in one rclpy context on one EventsExecutor (tests and in-process runs).
+
+    Args:
+        config_dir: Folder with ``<node>.yaml`` parameter files.
+        overrides: Per node name, parameter values that replace the file's.
+        domain_id: ROS domain of the private context.
+        recorder: Parameter overrides of a boom_tools recorder node created first (with
+            ``config_dir/recorder.yaml``), or None for no recorder.
+        standby: Add the hot-standby controller and the command mux (`standby_setup`);
+            ``overrides`` may then name ``controller_standby`` and ``command_mux`` too.
+        intra_process: Deliver messages between the nodes by function call where only they
+            read a topic (`boom_ros_toolkit.ros_intra`; docs/GRAPH.md); False: everything via DDS.
+    """
+
+    def __init__(self, config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None,
+                 domain_id: int = 77, recorder: dict[str, Any] | None = None,
+                 standby: bool = False, intra_process: bool = True) -> None:
+        import importlib
+
+        from rclpy.parameter import Parameter
+
+        from boom_ros_toolkit.ros_intra import BusExecutor
+        from boom_ros_toolkit.ros_params import reduce_timer_slack, register_params_files
+
+        # as every node's own main does: the 50 us default slack lengthens each short wait of
+        # the executor (and of the DDS threads started below, which inherit it); measured
+        # here, real time at 2 kHz in one process: tick lateness p50 166 -> 106 us
+        reduce_timer_slack()
+        self.context = rclpy.Context()
+        # no rclpy signal handlers (rclpy's default for a non-default Context, made explicit):
+        # they would shut the context down on Ctrl-C before the recorder took what DDS still
+        # holds for it; boom_graph's main stops the run itself (_SIGNALLED)
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        order = NODES[:-1] + (STANDBY_NODES if standby else ()) + NODES[-1:]
+        # a name in a node's own section of the config file it gets that it lacks is refused
+        names = [n for n, _, _ in order] + (["recorder"] if recorder is not None else [])
+        register_params_files(self.context, [config_dir / f"{n}.yaml" for n in names
+                                             if (config_dir / f"{n}.yaml").is_file()])
+        self.nodes: dict[str, Any] = {}
+        self.recorder: Any = None
+        # the executor first, each node added as it is made: the plant publishes its first
+        # sample while it is constructed, and the other nodes must already take it from
+        # the executor (by function call on the in-process bus)
+        self.executor: Any = BusExecutor(context=self.context, intra_process=intra_process)
+        try:
+            if recorder is not None:
+                from boom_tools.recorder_node import RecorderNode
+
+                self.recorder = RecorderNode(
+                    context=self.context,
+                    cli_args=["--ros-args", "--params-file", str(config_dir / "recorder.yaml")],
+                    parameter_overrides=[Parameter(k, value=v) for k, v in recorder.items()])
+                self.executor.add_node(self.recorder)
+            remaps: dict[str, list[str]] = {}
+            values = dict(overrides or {})
+            if standby:
+                remaps, values = standby_setup(config_dir, values)
+            for name, module, cls in order:  # the plant last: it publishes its first sample
+                node_cls = getattr(importlib.import_module(module), cls)
+                params = [Parameter(k, value=v) for k, v in values.get(name, {}).items()]
+                args = ["--ros-args", *remaps.get(name, [])]
+                if (config_dir / f"{name}.yaml").is_file():
+                    args += ["--params-file", str(config_dir / f"{name}.yaml")]
+                self.nodes[name] = node_cls(
+                    context=self.context, cli_args=args, parameter_overrides=params)
+                self.executor.add_node(self.nodes[name])
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def plant(self) -> Any:
+        """The plant_sim node."""
+        return self.nodes["plant_sim"]
+
+    def spin_until(self, done: Any, max_spins: int = 10_000_000) -> None:
+        """spin_once until ``done()`` is true or the plant finished; bounded."""
+        for _ in range(max_spins):
+            if done() or self.plant.finished:
+                return
+            self.executor.spin_once(timeout_sec=0.1)
+        raise RuntimeError(f"graph did not reach its condition within {max_spins} spins")
+
+    def drain_recorder(self, max_spins: int = 200) -> None:
+        """After the run, let the recorder catch up (no-op without a recorder).
+
+        Spins until the recorder has the nodes' parameters and no message came in during the
+        last spin (0.05 s), at most `max_spins` spins.
+        """
+        rec = self.recorder
+        if rec is None:
+            return
+        last = -1
+        for _ in range(max_spins):
+            now = sum(rec.counters.received.values())
+            if now == last and all(f.done for f in rec._fetches):
+                return
+            last = now
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        """Destroy the nodes (the recorder last: it closes its bag) and shut the context down."""
+        for n in getattr(self, "nodes", {}).values():
+            n.destroy_node()
+        if getattr(self, "recorder", None) is not None:
+            self.recorder.destroy_node()
+        if getattr(self, "executor", None) is not None:
+            self.executor.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown(context=self.context)
+
+
+def _merge(
+    base: dict[str, dict[str, Any]], extra: dict[str, dict[str, Any]] | None
+) -> dict[str, dict[str, Any]]:
+    out = {k: dict(v) for k, v in base.items()}
+    for k, v in (extra or {}).items():
+        out.setdefault(k, {}).update(v)
+    return out
+
+
+def run_in_process(
+    scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
+    domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
+    progress: bool = False, extra_params: dict[str, dict[str, Any]] | None = None,
+    max_wall_s: float | None = None, record: dict[str, Any] | None = None,
+    standby: bool = False, intra_process: bool = True,
+) -> dict[str, Any]:
+    """All nodes in this process on one EventsExecutor; returns the plant's metrics.
+
+    ``max_wall_s`` bounds the run (default: 60 s plus 20x the simulated duration); past it the
+    run fails with RuntimeError instead of hanging. ``record``: recorder parameter overrides
+    (e.g. ``{"bag": "runs/r1"}``) to record the run, None for no recording.
+    """
+    graph = Graph(config_dir, _merge({"controller": {"controller": controller},
+                                      "plant_sim": _plant_overrides(scenario, duration_s,
+                                                                    metrics_out, mode)},
+                                     extra_params), domain_id, recorder=record,
+                  standby=standby, intra_process=intra_process)
+    try:
+        plant = graph.plant
+        last = start = time.perf_counter()
+        limit = max_wall_s if max_wall_s is not None else (
+            60.0 + 20.0 * plant.rig.n_steps * plant.dt)
+        while not plant.finished:
+            if time.perf_counter() - start > limit:
+                raise RuntimeError(f"the graph run exceeded its {limit:.0f} s wall-time bound")
+            graph.executor.spin_once(timeout_sec=0.1)
+            _stop_check()
+            if progress and time.perf_counter() - last > 0.5:
+                last = time.perf_counter()
+                sys.stderr.write(
+                    f"\r{controller}: {100.0 * plant.rig.k / plant.rig.n_steps:5.1f} %"
+                )
+        if progress:
+            sys.stderr.write("\r" + " " * 40 + "\r")
+        if plant.failed:
+            raise RuntimeError(plant.failed)
+        graph.drain_recorder()
+        return dict(plant.metrics())
+    finally:
+        graph.close()
+
+
+def _rss_mb(pid: int) -> float:
+    """Resident set size of a process (MB), from /proc."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return 0.0
+    for line in text.splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def run_in_processes(
+    scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
+    domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
+    extra_params: dict[str, dict[str, Any]] | None = None, record: dict[str, Any] | None = None,
+    standby: bool = False,
+) -> dict[str, Any]:
+    """Each node in its own process, as ros2 run would start it; returns the plant's metrics.
+
+    With ``record`` (recorder parameter overrides) the recorder is started first and stopped
+    (SIGINT, it closes its bag) after the plant; DDS discovery between processes is not
+    waited for, so the bag may miss the first periods (docs/RECORDING.md).
+    """
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = metrics_out or str(Path(tmp) / "metrics.json")
+        extra = _merge({"controller": {"controller": controller},
+                        "plant_sim": _plant_overrides(scenario, duration_s, out, mode)},
+                       extra_params)
+        procs: dict[str, subprocess.Popen[bytes]] = {}
+        nodes = list(NODES)
+        remaps: dict[str, list[str]] = {}
+        if record is not None:
+            rec = registry.node_spec("recorder")
+            nodes.insert(0, (rec.name, rec.node_module, rec.node_class))
+            extra = _merge(extra, {"recorder": record})
+        if standby:
+            remaps, extra = standby_setup(config_dir, extra)
+            at = nodes.index(NODES[-1])  # before the plant, as Graph
+            nodes[at:at] = STANDBY_NODES
+        try:
+            for name, module, _ in nodes:
+                cmd = [sys.executable, "-m", module, "--ros-args", *remaps.get(name, [])]
+                if (config_dir / f"{name}.yaml").is_file():
+                    cmd += ["--params-file", str(config_dir / f"{name}.yaml")]
+                for k, v in extra.get(name, {}).items():
+                    cmd += ["-p", f"{k}:={json.dumps(v) if isinstance(v, str) else v}"]
+                procs[name] = subprocess.Popen(cmd, env=env)
+            plant = procs["plant_sim"]
+            rss: dict[str, float] = {}
+            while plant.poll() is None:
+                _stop_check()  # first: on Ctrl-C the nodes get the signal and exit too
+                for name, p in procs.items():
+                    if p.poll() is None:
+                        rss[name] = max(rss.get(name, 0.0), _rss_mb(p.pid))
+                    if name not in ("plant_sim", "recorder") and p.poll() is not None:
+                        _stop_check()  # a node that ended on the same Ctrl-C: not a death
+                        raise RuntimeError(f"node {name} exited with status {p.returncode}")
+                time.sleep(0.2)  # supervising child processes, not synchronising data
+            _stop_check()
+            if plant.returncode != 0:
+                raise RuntimeError(f"node plant_sim exited with status {plant.returncode}")
+            result = json.loads(Path(out).read_text())
+            result["rss_mb"] = rss
+            return dict(result)
+        finally:
+            for p in procs.values():
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            for p in procs.values():
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+
+
+def _table(rows: Sequence[dict[str, Any]]) -> str:
+    lines = ["| controller | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) | max |u| (V) "
+             "| lost periods | real time x |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['controller']} | {r['Me_deg']:.4f} | {r['mu_deg']:.4f} | {r['sigma_deg']:.4f} "
+            f"| {1e3 * r['max_cylinder_travel_m']:.1f} | {r['max_abs_valve_V']:.2f} "
+            f"| {r['lost_commands']} | {r['realtime_factor']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom_graph console script."""
+    ap = argparse.ArgumentParser(prog="boom_graph", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    for name in ("run", "compare"):
+        p = sub.add_parser(name)
+        p.add_argument("--scenario", required=True)
+        if name == "run":
+            p.add_argument("--controller", choices=CONTROLLER_NAMES, default="arc")
+        p.add_argument("--config-dir", default=str(registry.config_dir()),
+                       help="folder with <node>.yaml parameter files (default: "
+                            "boom_bringup's config/)")
+        p.add_argument("--duration-s", type=float, default=None)
+        p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+        p.add_argument("--processes", action="store_true", help="one process per node")
+        p.add_argument("--domain-id", type=int, default=77)
+        p.add_argument("--out", default=None, help="write metrics JSON files here")
+        if name == "run":
+            p.add_argument("--record", metavar="BAG", default=None,
+                           help="record the run into this rosbag2 bag (boom_tools recorder, "
+                                "config/recorder.yaml; docs/RECORDING.md)")
+            p.add_argument("--record-topics", default=None, metavar="TOPICS",
+                           help="topics to record, separated by spaces (default: the "
+                                "recorder's 'topics' parameter, all topics of the graph)")
+        p.add_argument("--standby", action="store_true",
+                       help="add a hot-standby controller and the command_mux "
+                            "(config/command_mux.yaml; docs/SAFETY.md)")
+        p.add_argument("--cpus", default=None, metavar="LIST",
+                       help="run this process (and with --processes every node process) "
+                            "only on these CPUs, e.g. 1 (sched_setaffinity; default: any; "
+                            "docs/GRAPH.md, 'Pinned to one core')")
+        p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                       help="one process: send every message through DDS, also between the "
+                            "nodes of the process (default: by function call where only "
+                            "they read it; docs/GRAPH.md)")
+    args = ap.parse_args(argv)
+    controllers = CONTROLLER_NAMES if args.command == "compare" else (args.controller,)
+    config_dir = Path(args.config_dir)
+    if not (config_dir / "plant_sim.yaml").is_file():
+        print(f"boom_graph: error: {config_dir}/plant_sim.yaml not found (--config-dir)",
+              file=sys.stderr)
+        return 2
+    if args.cpus is not None:
+        from boom_ros_toolkit.ros_params import pin_to_cpus
+
+        try:
+            pin_to_cpus(args.cpus)
+        except ValueError as exc:
+            print(f"boom_graph: error: --cpus: {exc}", file=sys.stderr)
+            return 2
+    record: dict[str, Any] | None = None
+    if getattr(args, "record", None):
+        record = {"bag": str(Path(args.record).resolve())}
+        if args.record_topics:
+            record["topics"] = args.record_topics
+    elif getattr(args, "record_topics", None):
+        print("boom_graph: error: --record-topics needs --record BAG", file=sys.stderr)
+        return 2
+    from boom_ros_toolkit.ros_params import noted_signals
+
+    # the first signal stops the run at its next turn (_stop_check), a second one at once
+    with noted_signals(_SIGNALLED, interrupt_on_second=True):
+        try:
+            rows = _run_all(args, controllers, config_dir, record)
+        except KeyboardInterrupt:
+            sig = _SIGNALLED[0] if _SIGNALLED else signal.SIGINT
+            print(f"\nboom_graph: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
+            return 128 + sig
+        except (RuntimeError, ValueError) as exc:
+            print(f"boom_graph: error: {exc}", file=sys.stderr)
+            return 1
+        finally:
+            _SIGNALLED.clear()
+    w = rows[0]["window_s"]
+    print(f"scenario {Path(args.scenario).stem} through the node graph ({args.mode}, "
+          f"{'one process per node' if args.processes else 'one process'}): indices over "
+          f"t = {w[0]:g}-{w[1]:g} s")
+    print(_table(rows))
+    return 0
+
+
+def _run_all(args: argparse.Namespace, controllers: Sequence[str], config_dir: Path,
+             record: dict[str, Any] | None) -> list[dict[str, Any]]:
+    """The runs of `main`, one per controller: the plant's metrics of each."""
+    rows = []
+    for c in controllers:
+        out = str(Path(args.out) / f"{c}.json") if args.out else ""
+        if args.processes:
+            m = run_in_processes(args.scenario, c, config_dir, args.duration_s,
+                                 args.domain_id, args.mode, out, record=record,
+                                 standby=args.standby)
+        else:
+            m = run_in_process(args.scenario, c, config_dir, args.duration_s,
+                               args.domain_id, args.mode, out, progress=sys.stderr.isatty(),
+                               record=record, standby=args.standby,
+                               intra_process=args.intra_process)
+        m["controller"] = c
+        rows.append(m)
+    _stop_check()  # a signal after the last run's loop: still an interrupted run
+    return rows
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,114 @@
+"""Batch mode: N independent plant/controller pairs stepped together with numpy arrays.
+
+Every run of the batch has its own plant parameters (scale factors) and its own noise seed;
+they share the scenario's input profiles and the controller configuration. The loop body is
+boom_sim.simulate.run_loop, the same code the single run executes with floats, so each
+member reproduces the single-run result (to rounding of the library maths; tests check it).
+The metrics are accumulated on line, so memory does not grow with N x duration.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from boom_model.array_ops import ARRAY_OPS
+from boom_plant_sim.plant import PlantParams
+from boom_plant_sim.scenario import Scenario
+from boom_sim.simulate import ControlConfig, ProgressFn, input_signals, run_loop
+
+__all__ = ["BatchMember", "run_batch", "stack_params"]
+
+
+@dataclass(frozen=True)
+class BatchMember:
+    """One run of a batch: the truth plant's scale factors and the noise seed."""
+
+    plant_scales: Mapping[str, float]
+    seed: int
+
+
+def stack_params(params: Sequence[PlantParams]) -> SimpleNamespace:
+    """PlantParams of N runs as one namespace of (N,) arrays (same field names)."""
+    return SimpleNamespace(
+        **{f.name: np.array([getattr(p, f.name) for p in params]) for f in fields(PlantParams)}
+    )
+
+
+def run_batch(
+    scenario: Scenario,
+    controller: str,
+    members: Sequence[BatchMember],
+    control: ControlConfig | None = None,
+    duration_s: float | None = None,
+    progress: ProgressFn | None = None,
+) -> list[dict[str, Any]]:
+    """Run every member; return per-member metrics (the keys of simulate.run_metrics)."""
+    if not members:
+        raise ValueError("a batch needs at least one member")
+    control = control or ControlConfig()
+    plist = [PlantParams.from_scales(m.plant_scales) for m in members]
+    params = stack_params(plist)
+    signals = input_signals(scenario, duration_s)
+    dur = signals.n_steps * signals.dt_s
+    t0, t1 = scenario.metrics.resolve(scenario.duration_s if duration_s is None else duration_s)
+    n = len(members)
+    zeros = np.zeros(n)
+    acc: dict[str, Any] = {
+        "e_max": np.zeros(n), "e_sum": np.zeros(n), "e_sq": np.zeros(n), "count": 0,
+        "y_max": np.zeros(n), "u_max": np.zeros(n), "f_max": np.zeros(n),
+        "finite": np.ones(n, dtype=bool),
+    }
+    dt = signals.dt_s
+    area = params.area_m2
+
+    def on_step(k: int, err: Any, meas: Any, y: Any, sp: Any, u: Any, pl: Any, ctrl: Any) -> None:
+        t = k * dt
+        if t >= t0 - 1e-12 and t < t1 - 1e-12:
+            a = np.abs(err)
+            np.maximum(acc["e_max"], a, out=acc["e_max"])
+            acc["e_sum"] += a
+            acc["e_sq"] += a * a
+            acc["count"] += 1
+        np.maximum(acc["y_max"], np.abs(y), out=acc["y_max"])
+        np.maximum(acc["u_max"], np.abs(u), out=acc["u_max"])
+        np.maximum(acc["f_max"], np.abs(area * pl), out=acc["f_max"])
+        acc["finite"] &= np.isfinite(err) & np.isfinite(y) & np.isfinite(u)
+
+    start = time.perf_counter()
+    with np.errstate(invalid="ignore", over="ignore"):
+        _, ctrl = run_loop(
+            ARRAY_OPS, signals, params, controller, control, scenario.sensors,
+            [m.seed for m in members], on_step, zeros, progress,
+        )
+    wall = time.perf_counter() - start
+    count = max(int(acc["count"]), 1)
+    mu = acc["e_sum"] / count
+    var = np.maximum(acc["e_sq"] / count - mu * mu, 0.0)
+    deg = 180.0 / math.pi
+    theta = getattr(ctrl, "theta_hat", None)
+    out = []
+    for i in range(n):
+        out.append({
+            "Me_deg": float(acc["e_max"][i] * deg),
+            "mu_deg": float(mu[i] * deg),
+            "sigma_deg": float(math.sqrt(var[i]) * deg),
+            "window_s": [t0, t1],
+            "max_cylinder_travel_m": float(acc["y_max"][i]),
+            "max_abs_valve_V": float(acc["u_max"][i]),
+            "max_load_N": float(acc["f_max"][i]),
+            "theta_hat_final": None if theta is None else [float(th[i]) for th in theta],
+            "all_finite": bool(acc["finite"][i]),
+            "simulated_s": dur,
+            "wall_time_s": wall,
+            "realtime_factor": n * dur / wall if wall > 0 else float("inf"),
+            "seed": members[i].seed,
+            "plant_scales": dict(members[i].plant_scales),
+        })
+    return out

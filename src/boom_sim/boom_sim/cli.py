@@ -1,0 +1,355 @@
+"""boom-sim: the offline simulator's command line.
+
+    boom-sim run      --scenario FILE --controller {arc,pi,passive} --out DIR
+    boom-sim compare  --scenario FILE --out DIR        (ARC vs PI vs passive, indices table)
+    boom-sim identify --out DIR                        (the paper's identification, Bode plot)
+    boom-sim sweep    --scenario FILE --controller C --n N --out DIR [--vary NAME=LO:HI ...]
+    boom-sim results  --out DIR                        (paper vs this project, both tests)
+    boom-sim calibrate --out DIR                       (the plant's calibration figures)
+
+Outputs are written to a temporary folder next to DIR and moved into DIR only when complete,
+so an error never leaves a half-written result behind. Exit status 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from boom_arc_controller.controllers import CONTROLLER_NAMES, ArcConfig
+from boom_plant_sim.errors import ScenarioError
+from boom_plant_sim.plant import PLANT_SCALE_NAMES
+from boom_plant_sim.scenario import Scenario, load_scenario
+from boom_plant_sim.scenario_files import scenario_dir
+from boom_sim.simulate import ControlConfig, RunResult, Trace, run_metrics, simulate
+
+__all__ = ["main"]
+
+DEG = 180.0 / math.pi
+
+
+class CliError(Exception):
+    """Bad command-line input: reported in one line, exit status 2."""
+
+
+def _progress(label: str) -> Callable[[float], None] | None:
+    if not sys.stderr.isatty():
+        return None
+
+    def show(fraction: float) -> None:
+        sys.stderr.write(f"\r{label}: {100.0 * fraction:5.1f} %")
+        sys.stderr.flush()
+
+    return show
+
+
+def _done(label: str, started: float) -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write(f"\r{label}: done in {time.perf_counter() - started:.1f} s\n")
+
+
+@contextmanager
+def _staged_output(out: Path) -> Iterator[Path]:
+    """Yield a temporary folder; on success move its files into out, on error drop it."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield stage
+        out.mkdir(parents=True, exist_ok=True)
+        for item in stage.iterdir():
+            target = out / item.name
+            if target.is_dir():
+                shutil.rmtree(target)
+            os.replace(item, target)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _write_trace(path: Path, trace: Trace, every: int) -> None:
+    cols = list(Trace.COLUMNS)
+    arrays = [trace.data[c][::every] for c in cols]
+    if trace.theta_hat is not None:
+        for i, name in enumerate(("theta1_B_per_m", "theta2_Af_per_m", "theta3_dn", "theta4_Ct")):
+            cols.append(name)
+            arrays.append(trace.theta_hat[::every, i])
+    table = np.column_stack(arrays)
+    np.savetxt(path, table, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
+
+
+def _theta_in_bounds(result: RunResult, arc: ArcConfig) -> bool | None:
+    th = result.trace.theta_hat
+    if th is None:
+        return None
+    lo, hi = np.array(arc.theta_min), np.array(arc.theta_max)
+    return bool(np.all(th >= lo) and np.all(th <= hi))
+
+
+def _run_one(
+    scenario: Scenario, controller: str, duration_s: float | None, seed: int | None,
+    control: ControlConfig,
+) -> tuple[RunResult, dict[str, Any]]:
+    label = f"{scenario.name} {controller}"
+    started = time.perf_counter()
+    result = simulate(
+        scenario, controller, control, duration_s=duration_s, seed=seed, progress=_progress(label)
+    )
+    _done(label, started)
+    metrics = run_metrics(result, scenario, duration_s)
+    metrics["theta_hat_within_bounds"] = _theta_in_bounds(result, control.arc)
+    metrics.update(scenario=scenario.name, controller=controller,
+                   seed=scenario.seed if seed is None else seed)
+    return result, metrics
+
+
+def _dump(path: Path, obj: Any) -> None:
+    path.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def _load(args: argparse.Namespace) -> Scenario:
+    """Load the scenario with --duration-s / --seed applied.
+
+    A shorter --duration-s than the scenario's metrics window falls back to the default
+    window rule (docs/SCENARIOS.md) and says so, instead of refusing the run.
+    """
+    overrides: dict[str, Any] = {}
+    if getattr(args, "seed", None) is not None:
+        overrides["seed"] = args.seed
+    duration = getattr(args, "duration_s", None)
+    if duration is not None:
+        overrides["duration_s"] = duration
+        base = load_scenario(args.scenario, {"seed": args.seed} if args.seed is not None else None)
+        t0, t1 = base.metrics.resolve(base.duration_s)
+        if t1 - t0 > duration:
+            overrides["metrics"] = None
+            print(f"boom-sim: the metrics window ({t1 - t0:g} s) does not fit --duration-s "
+                  f"{duration:g}; using the default window rule", file=sys.stderr)
+    return load_scenario(args.scenario, overrides or None)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    scenario = _load(args)
+    control = ControlConfig()
+    with _staged_output(Path(args.out)) as stage:
+        result, metrics = _run_one(scenario, args.controller, None, None, control)
+        _write_trace(stage / "trace.csv", result.trace, args.trace_every)
+        _dump(stage / "metrics.json", metrics)
+    print(_table([metrics]))
+    return 0
+
+
+def _table(rows: Sequence[dict[str, Any]], paper: dict[str, float] | None = None) -> str:
+    lines = [
+        "| controller | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) | max |u| (V) "
+        "| max load (kN) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for m in rows:
+        lines.append(
+            f"| {m['controller']} | {m['Me_deg']:.4f} | {m['mu_deg']:.4f} | {m['sigma_deg']:.4f} "
+            f"| {1e3 * m['max_cylinder_travel_m']:.1f} | {m['max_abs_valve_V']:.2f} "
+            f"| {1e-3 * m['max_load_N']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    scenario = _load(args)
+    control = ControlConfig()
+    rows = []
+    with _staged_output(Path(args.out)) as stage:
+        for c in CONTROLLER_NAMES:
+            result, metrics = _run_one(scenario, c, None, None, control)
+            (stage / c).mkdir()
+            _write_trace(stage / c / "trace.csv", result.trace, args.trace_every)
+            _dump(stage / c / "metrics.json", metrics)
+            rows.append(metrics)
+        _dump(stage / "compare.json", rows)
+        text = _table(rows)
+        (stage / "compare.md").write_text(
+            f"Scenario {scenario.name}, window {rows[0]['window_s']} s\n\n{text}\n"
+        )
+    print(
+        f"scenario {scenario.name}: indices over "
+        f"t = {rows[0]['window_s'][0]:g}-{rows[0]['window_s'][1]:g} s"
+    )
+    print(text)
+    by = {m["controller"]: m for m in rows}
+    if by["arc"]["Me_deg"] > 0:
+        print(f"PI/ARC M_e ratio: {by['pi']['Me_deg'] / by['arc']['Me_deg']:.2f}")
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from boom_sim.identify import bode_plot, identify
+
+    started = time.perf_counter()
+    result = identify(seed=args.seed, progress=_progress("identify"))
+    _done("identify", started)
+    with _staged_output(Path(args.out)) as stage:
+        _dump(stage / "identified.json", result.to_json())
+        bode_plot(result, stage / "bode.png")
+    d = result.to_json()
+    print(
+        "identified: " + ", ".join(f"{k} = {d[k]:.4g}" for k in ("c0", "c1", "c2", "b0", "b1"))
+        + f"\nnatural frequency {d['natural_frequency_hz']:.4f} Hz (paper 0.2247), damping ratio "
+        f"{d['damping_ratio']:.4f} (paper 0.2954), fit {d['fit_percent']:.2f} %"
+    )
+    return 0
+
+
+def _parse_vary(items: Sequence[str]) -> dict[str, tuple[float, float]]:
+    out: dict[str, tuple[float, float]] = {}
+    for item in items:
+        try:
+            name, rng = item.split("=", 1)
+            lo_s, hi_s = rng.split(":", 1)
+            lo, hi = float(lo_s), float(hi_s)
+        except ValueError:
+            raise CliError(
+                f"--vary {item!r}: expected NAME=LO:HI, e.g. bulk_modulus_scale=0.7:1.5"
+            ) from None
+        if name not in PLANT_SCALE_NAMES:
+            raise CliError(f"--vary {name!r}: allowed names {', '.join(PLANT_SCALE_NAMES)}")
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.2 <= lo <= hi <= 5.0):
+            raise CliError(f"--vary {item!r}: need finite 0.2 <= LO <= HI <= 5.0")
+        out[name] = (lo, hi)
+    return out
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from boom_sim.batch import BatchMember, run_batch
+
+    if args.n < 1 or args.n > 100_000:
+        raise CliError(f"--n {args.n}: allowed 1 to 100000")
+    scenario = _load(args)
+    vary = _parse_vary(args.vary)
+    rng = np.random.default_rng(args.sweep_seed)
+    members = []
+    for i in range(args.n):
+        scales = dict(scenario.plant_scales)
+        for name, (lo, hi) in vary.items():
+            scales[name] = float(rng.uniform(lo, hi))
+        members.append(BatchMember(scales, scenario.seed + i))
+    started = time.perf_counter()
+    rows = run_batch(scenario, args.controller, members, progress=_progress(f"sweep x{args.n}"))
+    _done(f"sweep x{args.n}", started)
+    with _staged_output(Path(args.out)) as stage:
+        _dump(stage / "sweep.json", rows)
+        keys = ["seed", *vary, "Me_deg", "mu_deg", "sigma_deg", "max_cylinder_travel_m",
+                "max_abs_valve_V", "max_load_N"]
+        with (stage / "sweep.csv").open("w") as fh:
+            fh.write(",".join(keys) + "\n")
+            for r in rows:
+                vals = [r["seed"], *(r["plant_scales"][k] for k in vary)] + [
+                    r[k] for k in keys[1 + len(vary):]
+                ]
+                fh.write(",".join(f"{v:.9g}" for v in vals) + "\n")
+    me = np.array([r["Me_deg"] for r in rows])
+    print(f"{args.n} runs of {scenario.name} with {args.controller}: "
+          f"M_e median {np.median(me):.4f} deg, "
+          f"p95 {np.percentile(me, 95):.4f} deg, max {me.max():.4f} deg; "
+          f"aggregate {rows[0]['realtime_factor']:.0f}x real time")
+    return 0
+
+
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from boom_sim.calibration import report
+
+    started = time.perf_counter()
+    if sys.stderr.isatty():
+        sys.stderr.write("calibrate: identification, passive test 1, working-range forces ...\n")
+    text, data = report(scenario_dir())
+    _done("calibrate", started)
+    with _staged_output(Path(args.out)) as stage:
+        (stage / "calibration.md").write_text(text + "\n")
+        _dump(stage / "calibration.json", data)
+    print(text)
+    return 0
+
+
+def cmd_results(args: argparse.Namespace) -> int:
+    from boom_sim.paper_tables import build_results
+
+    text, rows = build_results(scenario_dir(), _run_one, ControlConfig())
+    with _staged_output(Path(args.out)) as stage:
+        (stage / "results.md").write_text(text + "\n")
+        _dump(stage / "results.json", rows)
+    print(text)
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="boom-sim", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp: argparse.ArgumentParser, controller: bool) -> None:
+        sp.add_argument("--scenario", required=True, help="scenario YAML (docs/SCENARIOS.md)")
+        if controller:
+            sp.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+        sp.add_argument("--out", required=True, help="output folder (created; files replaced)")
+        sp.add_argument("--duration-s", type=float, default=None, help="override duration_s")
+        sp.add_argument("--seed", type=int, default=None, help="override the noise seed")
+
+    r = sub.add_parser("run", help="one closed-loop run: metrics.json + trace.csv")
+    common(r, True)
+    r.add_argument("--trace-every", type=int, default=4,
+                   help="write every Nth sample (default 4: 500 Hz)")
+    r.set_defaults(func=cmd_run)
+    c = sub.add_parser("compare",
+                       help="ARC, PI and passive on one scenario; prints the indices table")
+    common(c, False)
+    c.add_argument("--trace-every", type=int, default=4)
+    c.set_defaults(func=cmd_compare)
+    i = sub.add_parser("identify", help="repeat the paper's identification on the simulated plant")
+    i.add_argument("--out", required=True)
+    i.add_argument("--seed", type=int, default=0)
+    i.set_defaults(func=cmd_identify)
+    s = sub.add_parser("sweep",
+                       help="N runs in one vectorised batch (Monte Carlo over plant scales)")
+    common(s, True)
+    s.add_argument("--n", type=int, required=True, help="number of runs")
+    s.add_argument("--vary", action="append", default=[], metavar="NAME=LO:HI",
+                   help="draw this plant scale uniformly in [LO, HI] per run (repeatable)")
+    s.add_argument("--sweep-seed", type=int, default=0, help="seed of the parameter draws")
+    s.set_defaults(func=cmd_sweep)
+    cal = sub.add_parser("calibrate", help="the plant's calibration figures against the paper's")
+    cal.add_argument("--out", required=True)
+    cal.set_defaults(func=cmd_calibrate)
+    res = sub.add_parser("results", help="the paper's tables side by side with this project's")
+    res.add_argument("--out", required=True)
+    res.set_defaults(func=cmd_results)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom-sim console script."""
+    args = _parser().parse_args(argv)
+    if getattr(args, "trace_every", 1) < 1:
+        print("boom-sim: error: --trace-every must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        return int(args.func(args))
+    except (ScenarioError, CliError) as exc:
+        print(f"boom-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\nboom-sim: interrupted; no partial output was kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

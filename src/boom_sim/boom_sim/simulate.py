@@ -1,0 +1,236 @@
+"""Offline closed-loop simulation: sensors -> roll estimate -> setpoint -> controller -> plant.
+
+One loop body serves both the single run (plain floats, fastest for one run) and the batch
+of N independent runs (numpy arrays, boom_sim.batch); both execute the same arithmetic
+in the same order on the same noise samples.
+
+Timing per control period k (sample-and-hold at the control period, paper: 0.5 ms):
+sample every sensor at t_k, estimate the roll, advance the setpoint generator, compute the
+valve command, and hold the command over [t_k + d h, t_k + (d+1) h) where d is the
+computation delay in periods (default 1: the command computed from the sample at t_k goes
+out at t_(k+1), as on a real-time controller that writes its D/A at the next tick).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from boom_arc_controller.controllers import (
+    CONTROLLER_NAMES,
+    ArcConfig,
+    PiConfig,
+    VelocityObserver,
+    make_controller,
+)
+from boom_arc_controller.setpoint import SetpointConfig, SetpointGenerator
+from boom_model.array_ops import SCALAR_OPS, Ops
+from boom_plant_sim.plant import PlantParams
+from boom_plant_sim.rig import SimulatedRig
+from boom_plant_sim.scenario import Scenario, SensorConfig
+from boom_plant_sim.sensor_models import SensorLayout
+from boom_plant_sim.signals import InputSignals, input_signals
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "ControlConfig",
+    "RunResult",
+    "Trace",
+    "run_loop",
+    "simulate",
+]
+
+ProgressFn = Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Everything on the controller's side of a run."""
+
+    arc: ArcConfig = field(default_factory=ArcConfig)
+    pi: PiConfig = field(default_factory=PiConfig)
+    setpoint: SetpointConfig = field(default_factory=SetpointConfig)
+    observer: VelocityObserver = field(default_factory=VelocityObserver)
+    layout: SensorLayout = field(default_factory=SensorLayout)
+    compute_delay_steps: int = 1
+
+    def __post_init__(self) -> None:
+        if self.compute_delay_steps not in (0, 1):
+            raise ValueError(
+                f"compute_delay_steps = {self.compute_delay_steps!r}: allowed 0 or 1"
+            )
+
+
+@dataclass
+class Trace:
+    """Time trace of a run, one row per control period (SI units)."""
+
+    COLUMNS = (
+        "t_s",
+        "roll_to_target_rad",
+        "roll_measured_rad",
+        "stroke_m",
+        "setpoint_m",
+        "valve_v",
+        "load_pressure_pa",
+        "cylinder_force_n",
+        "platform_roll_rad",
+        "target_roll_rad",
+    )
+    data: dict[str, np.ndarray]
+    theta_hat: np.ndarray | None
+    """(n, 4) ARC parameter estimates [B/m, A_f/m, d_n, C_t], None for other controllers."""
+
+
+@dataclass
+class RunResult:
+    """Outcome of one run."""
+
+    trace: Trace
+    wall_time_s: float
+    final_state: list[float]
+
+
+def run_loop(
+    ops: Ops,
+    signals: InputSignals,
+    params: Any,
+    controller: str,
+    control: ControlConfig,
+    sensors: SensorConfig,
+    seeds: Sequence[int],
+    on_step: Callable[..., None],
+    zeros: Any = 0.0,
+    progress: ProgressFn | None = None,
+) -> tuple[list[Any], Any]:
+    """The closed loop. ``zeros`` is 0.0 for one run or np.zeros(N) for a batch of N.
+
+    ``on_step(k, roll_err, roll_meas, stroke, setpoint, u, p_load, ctrl)`` is called after
+    each control period with the true and measured signals of that period.
+
+    Returns:
+        The final plant state and the controller object.
+    """
+    dt = signals.dt_s
+    n = signals.n_steps
+    spacing = control.layout.spacing_m
+    rig = SimulatedRig(ops, signals, params, sensors, seeds, control.layout, zeros)
+    setpoint = SetpointGenerator(dt, ops, config=control.setpoint, zeros=zeros)
+    observer = control.observer.make(dt, zeros)
+    ctrl = make_controller(controller, dt, ops, zeros, arc=control.arc, pi=control.pi)
+    atan = ops.atan
+    delayed = control.compute_delay_steps == 1
+    u_hold = zeros * 0.0
+    roll_meas = zeros * 0.0
+    next_report = time.perf_counter() + 0.5
+    for k in range(n):
+        m = rig.measure()
+        # roll estimate: paper eq. 1; a sensor dropout holds the last estimate
+        if m.left_ok and m.right_ok:
+            roll_meas = atan((m.height_left_m - m.height_right_m) / spacing)
+        y_m = m.stroke_meas_m
+        v_hat = observer.update(y_m)
+        sp = setpoint.step(roll_meas, y_m)
+        u_cmd = ctrl.step(sp, y_m, v_hat, m.pressure_a_meas_pa - m.pressure_b_meas_pa)
+        u_now = u_hold if delayed else u_cmd
+        u_hold = u_cmd
+        on_step(k, m.roll_to_target_rad, roll_meas, m.stroke_m, sp.position_m, u_now,
+                m.load_pressure_pa, ctrl)
+        rig.advance(u_now)
+        if progress is not None and (k & 1023) == 0 and time.perf_counter() >= next_report:
+            progress(k / n)
+            next_report = time.perf_counter() + 0.5
+    state = rig.state
+    return state, ctrl
+
+
+def simulate(
+    scenario: Scenario,
+    controller: str,
+    control: ControlConfig | None = None,
+    params: PlantParams | None = None,
+    duration_s: float | None = None,
+    seed: int | None = None,
+    progress: ProgressFn | None = None,
+) -> RunResult:
+    """One closed-loop run with plain floats; returns the full trace."""
+    control = control or ControlConfig()
+    params = params or PlantParams.from_scales(scenario.plant_scales)
+    signals = input_signals(scenario, duration_s)
+    n = signals.n_steps
+    dt = signals.dt_s
+    cols: dict[str, list[float]] = {k: [] for k in Trace.COLUMNS if k != "t_s"}
+    thetas: list[list[float]] = []
+    area = params.area_m2
+    c_err, c_meas, c_y, c_sp, c_u, c_p, c_f = (
+        cols["roll_to_target_rad"].append,
+        cols["roll_measured_rad"].append,
+        cols["stroke_m"].append,
+        cols["setpoint_m"].append,
+        cols["valve_v"].append,
+        cols["load_pressure_pa"].append,
+        cols["cylinder_force_n"].append,
+    )
+    want_theta = controller == "arc"
+
+    def on_step(k: int, err: float, meas: float, y: float, sp: float, u: float, pl: float,
+                ctrl: Any) -> None:
+        c_err(err)
+        c_meas(meas)
+        c_y(y)
+        c_sp(sp)
+        c_u(u)
+        c_p(pl)
+        c_f(area * pl)
+        if want_theta:
+            thetas.append(ctrl.theta_hat)
+
+    t0 = time.perf_counter()
+    final, _ = run_loop(
+        SCALAR_OPS, signals, params, controller, control, scenario.sensors,
+        [scenario.seed if seed is None else seed], on_step, 0.0, progress,
+    )
+    wall = time.perf_counter() - t0
+    data = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+    data["t_s"] = np.arange(n) * dt
+    data["platform_roll_rad"] = signals.platform_roll_half_rad[: 2 * n : 2].copy()
+    data["target_roll_rad"] = signals.target_roll_rad.copy()
+    theta = np.asarray(thetas, dtype=float) if want_theta else None
+    return RunResult(Trace(data, theta), wall, final)
+
+
+
+def run_metrics(
+    result: RunResult, scenario: Scenario, duration_s: float | None = None
+) -> dict[str, Any]:
+    """The metrics.json content of one run (schema in docs/OUTPUTS.md)."""
+    from boom_model.metrics import indices, window_mask
+
+    tr = result.trace.data
+    dur = scenario.duration_s if duration_s is None else duration_s
+    t0, t1 = scenario.metrics.resolve(dur)
+    sel = window_mask(tr["t_s"], t0, t1)
+    ix = indices(tr["roll_to_target_rad"][sel]).scaled(180.0 / np.pi)
+    theta = result.trace.theta_hat
+    n = len(tr["t_s"])
+    sim_s = n * scenario.control_period_s
+    return {
+        "Me_deg": ix.max_abs,
+        "mu_deg": ix.mean_abs,
+        "sigma_deg": ix.std_abs,
+        "window_s": [t0, t1],
+        "max_tracking_error_m": float(np.max(np.abs(tr["stroke_m"][sel] - tr["setpoint_m"][sel]))),
+        "max_cylinder_travel_m": float(np.max(np.abs(tr["stroke_m"]))),
+        "max_abs_valve_V": float(np.max(np.abs(tr["valve_v"]))),
+        "max_load_N": float(np.max(np.abs(tr["cylinder_force_n"]))),
+        "theta_hat_final": None if theta is None else [float(x) for x in theta[-1]],
+        "theta_hat_within_bounds": None,
+        "all_finite": bool(all(np.all(np.isfinite(v)) for v in tr.values())),
+        "simulated_s": sim_s,
+        "wall_time_s": result.wall_time_s,
+        "realtime_factor": sim_s / result.wall_time_s if result.wall_time_s > 0 else float("inf"),
+    }
