@@ -6,10 +6,10 @@ for its own slice, ``domain_ids(offset, size)``; the slices below must not overl
 tests/system/test_workspace.py checks the calls), so no two files ever share an id, even when a
 file's nodes outlive it in a child process.
 
-    graph 0+20, sensor faults 20+10, controller node 30+15, adversarial 45+5, state stops 50+6,
-    re-engage 56+6, controller killed 62+4, graph modes 66+4, recorder 70+6, replay 76+6,
-    bag cli 82+4, graph signals 86+4, colcon 90+1, standby 91+4, rerun 95+8, controller node
-    (more) 103+6, view copies 109+2, rerun (more) 111+2
+    graph 0+14, offline vs graph 14+6, sensor faults 20+10, controller node 30+15,
+    adversarial 45+5, state stops 50+6, re-engage 56+6, controller killed 62+4, graph modes
+    66+4, recorder 70+6, replay 76+6, bag cli 82+4, graph signals 86+4, colcon 90+1, standby
+    91+4, rerun 95+8, controller node (more) 103+6, view copies 109+2, rerun (more) 111+2
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from boom_drivers.valve_logic import MODES, SCHEMA, ValveCounters, ValveLogic, mode_level
+from boom_drivers.valve_driver_params import SCHEMA
+from boom_drivers.valve_logic import MODES, ValveCounters, ValveLogic, mode_level
 
 MS = 1_000_000  # ns
 

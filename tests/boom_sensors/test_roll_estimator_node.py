@@ -28,7 +28,8 @@ from boom_msgs.msg import RollEstimate
 from boom_ros_toolkit.ros_params import ParameterError
 from boom_ros_toolkit.stamp_pairing import LiveSlotPairer
 from boom_sensors.roll_estimation import Reading, RollTracker, reading_valid
-from boom_sensors.roll_estimator_node import QOS, SCHEMA, RollEstimatorNode, main
+from boom_sensors.roll_estimator_node import QOS, RollEstimatorNode, main
+from boom_sensors.roll_estimator_params import SCHEMA
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config" / "roll_estimator.yaml"

@@ -28,7 +28,6 @@ from boom_sim.simulate import simulate
 from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import (
     SCENE_PATHS,
-    SCHEMA,
     SERIES_PATHS,
     BackgroundLogger,
     LiveSample,
@@ -43,6 +42,7 @@ from boom_tools.rerun_view_node import (
     sample_from_messages,
     sample_from_values,
 )
+from boom_tools.rerun_view_params import SCHEMA
 from boom_tools.traces import from_simulation, write_bag
 from domains import domain_ids
 

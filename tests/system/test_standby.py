@@ -153,8 +153,8 @@ def _gain_change_run(follow: bool) -> tuple[Any, Any, dict[int, float], dict[int
             # both controllers have computed the same periods: with the in-process bus a spin
             # may end between their two computations of one period, and a gain set there
             # would take effect a period apart on the two
-            last = primary_node._last_out_ns
-            return bool(graph.plant.rig.k >= 1000 and last == standby_node._last_out_ns)
+            last = primary_node.gate.last_out_ns
+            return bool(graph.plant.rig.k >= 1000 and last == standby_node.gate.last_out_ns)
 
         graph.spin_until(at_a_period_boundary)
         (ok,) = primary_node.set_parameters([Parameter("arc.k1", value=80.0)])

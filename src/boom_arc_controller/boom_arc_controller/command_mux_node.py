@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from boom_arc_controller.command_mux import PRIMARY, CommandMux, too_far_ahead
+from boom_arc_controller.command_mux_params import SCHEMA
 from boom_msgs.msg import ValveCommand
 from boom_ros_toolkit import ros_intra as intra
 from boom_ros_toolkit.ros_clock import JumpWatchedClock
@@ -37,36 +38,12 @@ from boom_ros_toolkit.ros_params import (
     run_node,
 )
 from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
-from boom_ros_toolkit.schema import Param, Schema, valid_topic_names
 from boom_ros_toolkit.stamp_pairing import stamp_ns
 
-__all__ = ["QOS", "SCHEMA", "CommandMuxNode", "main"]
+__all__ = ["QOS", "CommandMuxNode", "main"]
 
 QOS = SUBSCRIBE_QOS
 """Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
-
-SCHEMA = Schema(
-    node="command_mux",
-    params=(
-        Param("primary_topic", "/boom/valve/command", "Commands of the primary controller "
-              "(boom_msgs/ValveCommand)", read_only=True),
-        Param("standby_topic", "/boom/valve/command_standby", "Commands of the standby "
-              "controller (the controller executable remapped, docs/SAFETY.md)", read_only=True),
-        Param("output_topic", "/boom/valve/command_selected", "The chosen commands, unchanged "
-              "(set the valve driver's command_topic to it)", read_only=True),
-        Param("failover_s", 0.001, "The primary counts as lost when a standby command is "
-              "stamped more than this after the primary's newest: at least one control period "
-              "(the standby's command of a period may arrive first) and below the valve "
-              "driver's deadline_s (2 ms), else the driver trips first; 1 ms = two periods",
-              unit="s", min=0.0, max=1.0, exclusive_min=True),
-        Param("max_future_s", 0.005, "A command stamped further ahead of the node clock is "
-              "dropped and counted (one bad stamp would otherwise hold every later command "
-              "back as late); as the controller's max_future_s", unit="s", min=0.0, max=1.0),
-        Param("diagnostics_every_commands", 2000, "Publish a DiagnosticStatus every N forwarded "
-              "commands (and on every change of source)", min=1, max=1_000_000_000),
-    ),
-    cross_checks=(valid_topic_names("primary_topic", "standby_topic", "output_topic"),),
-)
 
 
 class CommandMuxNode(Node):

@@ -1,8 +1,9 @@
 """What the controller commands each period: the law, a hold at 0 V, or monitor (no ROS).
 
-The controller node (controller_node.ControllerNode) checks and pairs the messages and calls
-one method of ControllerStage per period; the stage owns the law (bumpless_switch.BumplessSwitch)
-and decides (docs/SAFETY_CONTROLLER.md):
+`ControllerGate` admits, checks and pairs the setpoint and cylinder-state messages
+(input_guards.InputGate) and calls one method of `ControllerStage` per period; the controller
+node and the offline simulator drive the same gate. The stage owns the law
+(bumpless_switch.BumplessSwitch) and decides (docs/SAFETY_CONTROLLER.md):
 
 - **Run**: a good setpoint and state while the valve applies our commands: the law's voltage,
   ``enabled = true``. The first good period after a hold re-engages from the 0 V the valve had
@@ -19,13 +20,27 @@ and decides (docs/SAFETY_CONTROLLER.md):
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from boom_arc_controller.bumpless_switch import BumplessSwitch, LawConfig
-from boom_arc_controller.input_guards import HoldState
+from boom_arc_controller.input_guards import (
+    PRIMARY,
+    STATE,
+    Checked,
+    HoldState,
+    InputBounds,
+    InputGate,
+    Rejection,
+    check_cylinder_state,
+    check_frame,
+    check_setpoint,
+)
 from boom_arc_controller.setpoint import SetpointSample
+from boom_ros_toolkit.stamp_pairing import stamp_ns
 
-__all__ = ["VALVE_NOT_APPLIED", "Command", "ControllerStage"]
+__all__ = ["VALVE_NOT_APPLIED", "Command", "ControllerGate", "ControllerStage"]
 
 VALVE_NOT_APPLIED = ("valve not driven (/boom/valve/applied enabled = false: disabled, watchdog, "
                      "override, monitor-only or stroke soft limit)")
@@ -131,3 +146,106 @@ class ControllerStage:
         self._sent_enabled.clear()
         self.valve_not_applied = False
         self.hold.hold("clock jumped back")
+
+
+class ControllerGate(InputGate):
+    """The controller node without ROS: setpoint and cylinder state in, one command a period.
+
+    Args:
+        values: The controller node's parameters (controller_params.SCHEMA names).
+        stage: The control law behind the hold, monitor and re-engage rules.
+        emit: Called with each period's ``(stamp_ns, command)``, and ``repeat`` True when the
+            last command is to be sent again (the lockstep start-up repeats a period).
+        bounds: Physical bounds of the inputs.
+        on_good_period: Called at every good period (the node restarts its staleness timer).
+
+    Hold (0 V, ``enabled = false``): the setpoint is invalid or bad, the state is bad, or one
+    input is stale; monitor when the driver does not apply our commands (ControllerStage).
+    """
+
+    def __init__(self, values: Mapping[str, Any], stage: ControllerStage,
+                 emit: Callable[[int, Command, bool], None],
+                 bounds: InputBounds | None = None,
+                 on_good_period: Callable[[], None] | None = None) -> None:
+        self.stage = stage
+        self.bounds = bounds or InputBounds()
+        self.emit = emit
+        self.on_good_period = on_good_period
+        self.periods = 0
+        """Commands sent (one per period answered)."""
+        self.last = Command(0.0, True, False, False, False)
+        """The latest command (before the first: 0 V, enabled)."""
+        super().__init__(("setpoint", "state"), values, stage.hold)
+
+    def on_applied(self, stamp_ns: int, enabled: bool) -> bool:
+        """The driver's answer to a command; True when it stops applying ours (monitor)."""
+        return self.stage.applied(stamp_ns, enabled)
+
+    def reset_after_jump(self, now_ns: int) -> None:
+        """The clock went back: θ̂, integrator, observer, pairing and freshness restart."""
+        super().reset_after_jump(now_ns)
+        self.stage.reset_after_time_jump()
+
+    def check(self, slot: int, msg: Any) -> Rejection | None:
+        """Frame id and numbers of a setpoint or a cylinder state."""
+        b, v = self.bounds, self.values
+        if slot == PRIMARY:
+            return check_frame("setpoint", msg.header.frame_id, v["setpoint_frame_id"]) or \
+                check_setpoint(msg.valid, msg.position_m, msg.velocity_m_s,
+                               msg.acceleration_m_s2, msg.jerk_m_s3, b)
+        return check_frame("state", msg.header.frame_id, v["state_frame_id"]) or \
+            check_cylinder_state(msg.position_m, msg.pressure_a_pa, msg.pressure_b_pa,
+                                 msg.load_pressure_pa, b)
+
+    def _after_input(self, slot: int, msg: Any, problem: Rejection | None, key: int,
+                     now_ns: int) -> None:
+        if key <= self.last_out_ns:
+            return
+        if slot == PRIMARY and problem is not None:
+            # a hold does not need the state: answer the period now (with the root cause
+            # when the state is stale too: the setpoint node then holds for the same reason)
+            self._hold(key, self.stale_name(STATE, now_ns) or str(problem))
+            return
+        reason = self.stale_name(1 - slot, now_ns)
+        if reason is not None:
+            self._hold(key, reason)
+
+    def _timer_hold(self, slot: int, now_ns: int) -> None:
+        self._hold(now_ns, f"{self.names[slot]} stale")
+
+    def _on_repeat(self) -> None:
+        self.emit(self.last_out_ns, self.last, True)
+
+    def _on_pair(self, sp_c: Checked, state_c: Checked) -> None:
+        key = stamp_ns(sp_c)
+        if key < self.last_out_ns:
+            return
+        if key == self.last_out_ns:  # already answered (a hold): send it again
+            self.emit(key, self.last, True)
+            return
+        sp, state = sp_c.msg, state_c.msg
+        problem = sp_c.problem or state_c.problem
+        if problem is not None:
+            self._hold(key, str(problem), state if state_c.problem is None else None)
+            return
+        if self.on_good_period is not None:
+            self.on_good_period()
+        sample = SetpointSample(sp.position_m, sp.velocity_m_s, sp.acceleration_m_s2,
+                                sp.jerk_m_s3, 0.0)
+        self._send(key, self.stage.run(sample, state.position_m, state.load_pressure_pa))
+
+    def _hold(self, key: int, reason: str, state: Any = None) -> None:
+        """Valve null for the period ``key`` (ControllerStage.hold_period); ``state``: good."""
+        if state is None:
+            command = self.stage.hold_period(reason)
+        else:
+            command = self.stage.hold_period(reason, None, state.position_m,
+                                             state.load_pressure_pa)
+        self._send(key, command)
+
+    def _send(self, key: int, command: Command) -> None:
+        self.last = command
+        self.last_out_ns = key
+        self.stage.sent(key, command)
+        self.periods += 1
+        self.emit(key, command, False)

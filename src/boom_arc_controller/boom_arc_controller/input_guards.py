@@ -15,16 +15,23 @@ A rejection is a `Rejection` (its kind and one line saying what was wrong and wh
 stamp of the newest good message of one input, `HoldState` the hold/re-engage transitions
 (`boom_ros_toolkit.clock_jump.BackwardJump` notices the clock going back: a replayed bag that
 loops).
+
+`InputGate` is what the two nodes share around these checks: two inputs (the roll or the
+setpoint, and the cylinder state) admitted, paired by stamp and watched for staleness, one
+answer per period. The setpoint gate (setpoint_stage.SetpointGate) and the controller gate
+(controller_stage.ControllerGate) add what each does with a pair, a hold and a timer tick;
+the nodes and the offline simulator (boom_sim) drive the same gates.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from boom_model.nominal_model import HydraulicModel
+from boom_ros_toolkit.stamp_pairing import StampPairer, stamp_ns
 
 __all__ = [
     "REJECTION_KINDS",
@@ -32,6 +39,7 @@ __all__ = [
     "Freshness",
     "HoldState",
     "InputBounds",
+    "InputGate",
     "Rejection",
     "RejectionCounters",
     "admit",
@@ -40,6 +48,7 @@ __all__ = [
     "check_roll",
     "check_setpoint",
     "check_stamp",
+    "guard_report",
 ]
 
 REJECTION_KINDS = (
@@ -327,3 +336,104 @@ def guard_report(hold: HoldState, counters: RejectionCounters, time_jumps: int,
         "last_rejection": counters.last, **counters.counts,
     }
     return level, message, values
+
+
+PRIMARY, STATE = 0, 1
+"""The gates' input slots: the roll (setpoint gate) or the setpoint (controller gate), and the
+cylinder state."""
+
+
+class InputGate:
+    """Two guarded inputs paired by stamp, one answer per period (the nodes' shared front).
+
+    Args:
+        names: The inputs' names in messages and counters, e.g. ``("roll", "state")``.
+        values: The node's parameters (read at every message, so run-time sets apply): the
+            ``<name>_timeout_s`` of each input, ``max_future_s``, ``<name>_frame_id``.
+        hold: The hold state the node reports (its own, or its stage's).
+
+    A subclass says what a period's answer is: `check` (content checks of one message),
+    `_on_pair` (both inputs of a period arrived), `_on_repeat` (the last answered period came
+    again: send its answer again), `_after_input` (what one input alone decides, e.g. a hold
+    when the other is stale) and `_timer_hold` (a timer tick found an input stale with nothing
+    answered). The caller gives every message with the node clock (`on_input`), ticks a timer
+    every half of the shorter timeout (`on_timer`), and calls `reset_after_jump` when the
+    clock went back.
+    """
+
+    def __init__(self, names: tuple[str, str], values: Mapping[str, Any],
+                 hold: HoldState) -> None:
+        self.names = names
+        self.values = values
+        self.hold = hold
+        self.counters = RejectionCounters()
+        self.time_jumps = 0
+        self.fresh = (Freshness(values[f"{names[0]}_timeout_s"]),
+                      Freshness(values[f"{names[1]}_timeout_s"]))
+        self.last_out_ns = -1
+        """Stamp of the latest period answered (ns); -1 before the first."""
+        self.pairer = self._new_pairer()
+
+    @property
+    def timer_period_s(self) -> float:
+        """How often the node ticks `on_timer`: half the shorter input timeout (s)."""
+        v = self.values
+        return 0.5 * float(min(v[f"{self.names[0]}_timeout_s"], v[f"{self.names[1]}_timeout_s"]))
+
+    def _new_pairer(self) -> StampPairer:
+        return StampPairer(2, self._on_pair, self._on_repeat)
+
+    def start(self, now_ns: int) -> None:
+        """Begin watching both inputs at the node clock's ``now_ns``."""
+        for f in self.fresh:
+            f.start(now_ns)
+
+    def check(self, slot: int, msg: Any) -> Rejection | None:
+        """The content checks of one message of input ``slot`` (frame, numbers)."""
+        raise NotImplementedError
+
+    def on_input(self, slot: int, msg: Any, now_ns: int) -> None:
+        """One message of input ``slot`` at the node clock's ``now_ns``."""
+        what = self.names[slot]
+        key = stamp_ns(msg)
+        checked = admit(what, msg, key, now_ns, self.values[f"{what}_timeout_s"],
+                        self.values["max_future_s"], lambda: self.check(slot, msg),
+                        self.fresh[slot], self.counters)
+        if checked is None:
+            return
+        self.pairer.put(slot, checked)
+        self._after_input(slot, msg, checked.problem, key, now_ns)
+
+    def on_timer(self, now_ns: int) -> None:
+        """A tick of the node's timer: answer a period nobody answered if an input is stale."""
+        if now_ns <= self.last_out_ns:
+            return
+        for slot in (STATE, PRIMARY):  # the root cause first
+            if self.fresh[slot].stale(now_ns):
+                self._timer_hold(slot, now_ns)
+                return
+
+    def reset_after_jump(self, now_ns: int) -> None:
+        """The clock went back to ``now_ns``: forget the periods and watch afresh."""
+        self.time_jumps += 1
+        self.pairer = self._new_pairer()
+        self.last_out_ns = -1
+        for f in self.fresh:
+            f.reset(now_ns)
+
+    def stale_name(self, slot: int, now_ns: int) -> str | None:
+        """``"<name> stale"`` when input ``slot`` is stale at ``now_ns``, else None."""
+        return f"{self.names[slot]} stale" if self.fresh[slot].stale(now_ns) else None
+
+    def _after_input(self, slot: int, msg: Any, problem: Rejection | None, key: int,
+                     now_ns: int) -> None:
+        raise NotImplementedError
+
+    def _on_pair(self, primary: Checked, state: Checked) -> None:
+        raise NotImplementedError
+
+    def _on_repeat(self) -> None:
+        raise NotImplementedError
+
+    def _timer_hold(self, slot: int, now_ns: int) -> None:
+        raise NotImplementedError

@@ -4,8 +4,8 @@ One table read by everything that needs the list of nodes: the bring-up (`ros_gr
 nodes, in which order, with which config file), replay testing (`ros_replay`), the parameter
 tables of docs/PARAMETERS.md (`param_tables`), the config-file tests and the picture of the
 node graph in the README (`graph_picture`). A node's parameter schema (``SCHEMA``) lives in a
-module of its own (``params_module``) that imports no ROS, so the schemas can be read,
-documented and checked without starting a node.
+module of its own beside the node, ``<package>.<executable>_params`` (``params_module``), that
+imports no ROS, so the schemas can be read, documented and checked without starting a node.
 
 Topics are the defaults of the node's parameters (a node whose topics are parameters, such as
 the valve driver, may be remapped); ``/diagnostics``, ``/parameter_events`` and the live-view
@@ -61,47 +61,49 @@ class NodeSpec:
 NODES: tuple[NodeSpec, ...] = (
     NodeSpec("roll_estimator", "boom_sensors", "roll_estimator",
              "boom_sensors.roll_estimator_node", "RollEstimatorNode",
-             "boom_sensors.roll_estimator_node", "graph",
+             "boom_sensors.roll_estimator_params", "graph",
              ("/boom/height/left", "/boom/height/right"), ("/boom/roll",)),
     NodeSpec("setpoint", "boom_arc_controller", "setpoint",
              "boom_arc_controller.setpoint_node", "SetpointNode",
-             "boom_arc_controller.setpoint_node", "graph",
+             "boom_arc_controller.setpoint_params", "graph",
              ("/boom/roll", "/boom/cylinder/state", "/boom/valve/applied"),
              ("/boom/cylinder/setpoint",)),
     NodeSpec("controller", "boom_arc_controller", "controller",
              "boom_arc_controller.controller_node", "ControllerNode",
-             "boom_arc_controller.controller_node", "graph",
+             "boom_arc_controller.controller_params", "graph",
              ("/boom/cylinder/setpoint", "/boom/cylinder/state", "/boom/valve/applied"),
              ("/boom/valve/command", "/boom/controller/status")),
     NodeSpec("valve_driver", "boom_drivers", "valve_driver",
              "boom_drivers.valve_driver_node", "ValveDriverNode",
-             "boom_drivers.valve_logic", "graph",
+             "boom_drivers.valve_driver_params", "graph",
              ("/boom/valve/command", "/boom/valve/manual", "/boom/cylinder/state"),
              ("/boom/valve/applied",)),
     NodeSpec("plant_sim", "boom_plant_sim", "plant_sim",
              "boom_plant_sim.plant_sim_node", "PlantSimNode",
-             "boom_plant_sim.plant_sim_node", "graph",
+             "boom_plant_sim.plant_sim_params", "graph",
              ("/boom/valve/applied",),
              ("/clock", "/boom/height/left", "/boom/height/right", "/boom/cylinder/state",
               "/sim/truth", "/platform/motion")),
     NodeSpec("command_mux", "boom_arc_controller", "command_mux",
              "boom_arc_controller.command_mux_node", "CommandMuxNode",
-             "boom_arc_controller.command_mux_node", "standby",
+             "boom_arc_controller.command_mux_params", "standby",
              ("/boom/valve/command", "/boom/valve/command_standby"),
              ("/boom/valve/command_selected",)),
     NodeSpec("height_sensor", "boom_drivers", "height_sensor",
              "boom_drivers.height_sensor_node", "HeightSensorNode",
-             "boom_drivers.height_sensor_node", "driver", (), ("/boom/height/left",)),
+             "boom_drivers.height_sensor_params", "driver", (), ("/boom/height/left",)),
     NodeSpec("cylinder_sensor", "boom_drivers", "cylinder_sensor",
              "boom_drivers.cylinder_sensor_node", "CylinderSensorNode",
-             "boom_drivers.cylinder_sensor_node", "driver", (), ("/boom/cylinder/state",)),
+             "boom_drivers.cylinder_sensor_params", "driver", (), ("/boom/cylinder/state",)),
     NodeSpec("recorder", "boom_tools", "recorder",
-             "boom_tools.recorder_node", "RecorderNode", "boom_tools.recorder", "tool",
+             "boom_tools.recorder_node", "RecorderNode", "boom_tools.recorder_params", "tool",
              (), ("/recorder/status",)),
     NodeSpec("replay", "boom_tools", "replay",
-             "boom_tools.replay_node", "ReplayNode", "boom_tools.replay", "tool", (), ("/clock",)),
+             "boom_tools.replay_node", "ReplayNode", "boom_tools.replay_params", "tool", (),
+             ("/clock",)),
     NodeSpec("rerun_view", "boom_tools", "rerun_view",
-             "boom_tools.rerun_view_node", "RerunViewNode", "boom_tools.live_view", "tool"),
+             "boom_tools.rerun_view_node", "RerunViewNode", "boom_tools.rerun_view_params",
+             "tool"),
 )
 """Every node, in the order of docs/PARAMETERS.md."""
 
@@ -116,7 +118,7 @@ publishes its first sample while it is made, and the others must already listen)
 STANDBY: tuple[NodeSpec, ...] = (
     NodeSpec("controller_standby", "boom_arc_controller", "controller",
              "boom_arc_controller.controller_node", "ControllerNode",
-             "boom_arc_controller.controller_node", "standby",
+             "boom_arc_controller.controller_params", "standby",
              ("/boom/cylinder/setpoint", "/boom/cylinder/state", "/boom/valve/applied"),
              ("/boom/valve/command_standby", "/boom/controller_standby/status")),
     _BY_NAME["command_mux"],

@@ -83,7 +83,7 @@ def standby_setup(
     """
     import yaml
 
-    from boom_arc_controller.command_mux_node import SCHEMA as MUX
+    from boom_arc_controller.command_mux_params import SCHEMA as MUX
 
     given = overrides or {}
     mux = MUX.defaults()

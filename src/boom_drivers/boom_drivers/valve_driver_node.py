@@ -41,7 +41,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from std_srvs.srv import SetBool
 
 from boom_drivers.valve_backends import ValveBackend, open_backend
-from boom_drivers.valve_logic import SCHEMA, Decision, ValveCounters, ValveLogic, diagnostic_status
+from boom_drivers.valve_driver_params import SCHEMA
+from boom_drivers.valve_logic import Decision, ValveCounters, ValveLogic, diagnostic_status
 from boom_msgs.msg import CylinderState, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
 from boom_ros_toolkit.ros_clock import now_ns_of
@@ -56,7 +57,7 @@ from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
 from boom_ros_toolkit.stamp_pairing import time_ns
 
-__all__ = ["QOS", "SCHEMA", "ValveDriverNode", "diagnostic_status", "main"]
+__all__ = ["QOS", "ValveDriverNode", "diagnostic_status", "main"]
 
 QOS = SUBSCRIBE_QOS
 """Subscriptions (and tests): boom_ros_toolkit.ros_qos."""

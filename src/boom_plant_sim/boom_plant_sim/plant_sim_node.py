@@ -42,65 +42,29 @@ from boom_model.array_ops import SCALAR_OPS
 from boom_msgs.msg import CylinderState, PlantTruth, PlatformMotion, ValveCommand
 from boom_plant_sim.lockstep import FAIL, LOST, RESEND, LockstepWait, applied_voltage
 from boom_plant_sim.plant import PlantParams
+from boom_plant_sim.plant_sim_params import SCHEMA
 from boom_plant_sim.profiles import ZeroProfile
 from boom_plant_sim.rig import SimulatedRig
 from boom_plant_sim.run_stats import RunStats
 from boom_plant_sim.scenario import load_scenario
 from boom_plant_sim.scenario_files import find_scenario
-from boom_plant_sim.sensor_models import SensorLayout
+from boom_plant_sim.sensor_models import (
+    LASER_FIELD_OF_VIEW_RAD,
+    LASER_MAX_RANGE_M,
+    LASER_MIN_RANGE_M,
+    SensorLayout,
+)
 from boom_plant_sim.signals import input_signals
 from boom_ros_toolkit import ros_intra as intra
-from boom_ros_toolkit.decimation import view_rate_param
 from boom_ros_toolkit.ros_messages import time_of_ns
 from boom_ros_toolkit.ros_params import ParameterError, declare_schema, init_ros
 from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_ros_toolkit.ros_view import ViewedPublisher, flush_context_views, flush_views
-from boom_ros_toolkit.schema import Param, Schema, greater_than
 
-__all__ = ["SCHEMA", "PlantSimNode", "main", "stamp_of", "time_msg"]
-
-SCHEMA = Schema(
-    node="plant_sim",
-    params=(
-        Param("scenario", "", "scenario YAML file (docs/SCENARIOS.md), relative to the working "
-              "directory, or the name of a shipped one (paper_tc1, faults/tc1_stuck: "
-              "boom_plant_sim's scenarios/)", read_only=True),
-        Param("mode", "lockstep", "lockstep: advance when the command arrived; realtime: "
-              "wall-clock timer", choices=("lockstep", "realtime"), read_only=True),
-        Param("duration_s", 0.0, "run length; 0 = the scenario's duration_s", unit="s",
-              min=0.0, max=3600.0, read_only=True),
-        Param("seed", -1, "noise seed; -1 = the scenario's seed", min=-1, max=2**31 - 1,
-              read_only=True),
-        Param("control_period_s", 0.0, "override of the scenario's control_period_s; 0 = the "
-              "scenario's", unit="s", min=0.0, max=0.01, read_only=True),
-        Param("lockstep_timeout_s", 1.0, "wall time to wait for a period's command before it "
-              "counts as lost", unit="s", min=1e-3, max=60.0),
-        Param("startup_retry_s", 0.2, "lockstep start-up: republish the first sample this "
-              "often (wall time) until its command arrives, while DDS discovery completes",
-              unit="s", min=1e-3, max=10.0),
-        Param("startup_timeout_s", 30.0, "give up when no node has answered the first sample "
-              "after this long", unit="s", min=0.01, max=600.0),
-        Param("truth_every", 1, "publish /sim/truth every N periods", min=1, max=100000),
-        Param("platform_every", 20, "publish /platform/motion every N periods", min=1,
-              max=100000),
-        Param("diagnostics_every_periods", 2000, "publish the run's status (periods, lost "
-              "lockstep periods) on /diagnostics every N periods, and at every lost period "
-              "and at the end", min=1, max=1_000_000_000),
-        view_rate_param("/sim/truth, /boom/cylinder/state and /platform/motion"),
-        Param("metrics_out", "", "write the run's metrics.json here when the run ends "
-              "('' = don't)", read_only=True),
-        Param("left_position_m", 13.0, "lateral position of the left height sensor (+y left)",
-              unit="m", min=-50.0, max=50.0, read_only=True),
-        Param("right_position_m", -13.0, "lateral position of the right height sensor",
-              unit="m", min=-50.0, max=50.0, read_only=True),
-    ),
-    cross_checks=(greater_than("left_position_m", "right_position_m", "+y is left"),),
-)
+__all__ = ["PlantSimNode", "main", "stamp_of", "time_msg"]
 
 RELIABLE = SUBSCRIBE_QOS
 """Subscriptions (and tests): boom_ros_toolkit.ros_qos."""
-LASER_MIN_M, LASER_MAX_M = 0.05, 12.0
-"""Banner LTF12 measuring range used in the Range messages [datasheet order of magnitude]."""
 
 
 def time_msg(t_s: float) -> Time:
@@ -113,9 +77,9 @@ def _range_msg(frame_id: str) -> Range:
     r = Range()
     r.header.frame_id = frame_id
     r.radiation_type = Range.INFRARED
-    r.field_of_view = 0.002
-    r.min_range = LASER_MIN_M
-    r.max_range = LASER_MAX_M
+    r.field_of_view = LASER_FIELD_OF_VIEW_RAD
+    r.min_range = LASER_MIN_RANGE_M
+    r.max_range = LASER_MAX_RANGE_M
     return r
 
 

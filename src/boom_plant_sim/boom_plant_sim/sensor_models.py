@@ -14,7 +14,21 @@ import numpy as np
 
 from boom_model.array_ops import Ops
 
-__all__ = ["N_NOISE_CHANNELS", "NoiseSource", "SensorLayout", "boom_distances"]
+__all__ = [
+    "LASER_FIELD_OF_VIEW_RAD",
+    "LASER_MAX_RANGE_M",
+    "LASER_MIN_RANGE_M",
+    "N_NOISE_CHANNELS",
+    "NoiseSource",
+    "SensorLayout",
+    "boom_distances",
+]
+
+LASER_MIN_RANGE_M, LASER_MAX_RANGE_M = 0.05, 12.0
+"""Measuring range of the simulated laser height sensors (the Range messages' min_range,
+max_range), m: the Banner LTF12's [datasheet order of magnitude]."""
+LASER_FIELD_OF_VIEW_RAD = 0.002
+"""Spot of the simulated lasers (the Range messages' field_of_view), rad."""
 
 N_NOISE_CHANNELS = 5
 """Columns: left height, right height, cylinder position, pressure A, pressure B."""

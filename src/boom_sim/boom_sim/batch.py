@@ -1,9 +1,11 @@
 """Batch mode: N independent plant/controller pairs stepped together with numpy arrays.
 
 Every run of the batch has its own plant parameters (scale factors) and its own noise seed;
-they share the scenario's input profiles and the controller configuration. The loop body is
-boom_sim.simulate.run_loop, the same code the single run executes with floats, so each
-member reproduces the single-run result (to rounding of the library maths; tests check it).
+they share the scenario's input profiles and the controller configuration. The loop is
+boom_sim.simulate.run_loop, the fault-free chain with numpy arrays, so each member
+reproduces its single run through the graph's chain (to rounding of the library maths;
+tests/boom_sim/test_simulate.py checks it). Scenarios with faults or sensor dropouts are
+refused: their holds and health decisions differ per member and run one plant at a time.
 The metrics are accumulated on line, so memory does not grow with N x duration.
 """
 
@@ -52,6 +54,10 @@ def run_batch(
     """Run every member; return per-member metrics (the keys of simulate.run_metrics)."""
     if not members:
         raise ValueError("a batch needs at least one member")
+    if scenario.faults or scenario.sensors.dropouts:
+        raise ValueError(f"scenario {scenario.name}: the batch path runs fault-free scenarios; "
+                         "one with faults or sensor dropouts runs one plant at a time "
+                         "(boom-sim run), through the estimator, gates and valve logic")
     control = control or ControlConfig()
     plist = [PlantParams.from_scales(m.plant_scales) for m in members]
     params = stack_params(plist)

@@ -1,8 +1,10 @@
-"""Offline closed-loop simulation: sensors -> roll estimate -> setpoint -> controller -> plant.
+"""Offline closed-loop simulation: rig -> estimator -> setpoint -> controller -> valve -> plant.
 
-One loop body serves both the single run (plain floats, fastest for one run) and the batch
-of N independent runs (numpy arrays, boom_sim.batch); both execute the same arithmetic
-in the same order on the same noise samples.
+A single run (`simulate`) goes through the node graph's own chain (boom_sim.chain: the
+roll estimator with its sensor health, the setpoint and controller gates, the valve logic),
+so a scenario, faults included, gives what the lockstep graph gives. The batch of N runs
+(boom_sim.batch) steps the fault-free chain with numpy arrays (`run_loop`) on the same noise
+samples; each member equals its single run.
 
 Timing per control period k (sample-and-hold at the control period, paper: 0.5 ms):
 sample every sensor at t_k, estimate the roll, advance the setpoint generator, compute the
@@ -13,6 +15,7 @@ out at t_(k+1), as on a real-time controller that writes its D/A at the next tic
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -20,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from boom_arc_controller.bumpless_switch import LawConfig
 from boom_arc_controller.controllers import (
     CONTROLLER_NAMES,
     ArcConfig,
@@ -29,17 +33,21 @@ from boom_arc_controller.controllers import (
 )
 from boom_arc_controller.setpoint import SetpointConfig, SetpointGenerator
 from boom_model.array_ops import SCALAR_OPS, Ops
+from boom_model.nominal_model import SuspensionModel
 from boom_plant_sim.plant import PlantParams
 from boom_plant_sim.rig import SimulatedRig
 from boom_plant_sim.scenario import Scenario, SensorConfig
-from boom_plant_sim.sensor_models import SensorLayout
+from boom_plant_sim.sensor_models import LASER_MAX_RANGE_M, LASER_MIN_RANGE_M, SensorLayout
 from boom_plant_sim.signals import InputSignals, input_signals
+from boom_sim.chain import ChainParams, ChainStats, OfflineChain, float32
 
 __all__ = [
     "CONTROLLER_NAMES",
     "ControlConfig",
     "RunResult",
     "Trace",
+    "chain_for",
+    "run_chain",
     "run_loop",
     "simulate",
 ]
@@ -93,6 +101,12 @@ class RunResult:
     trace: Trace
     wall_time_s: float
     final_state: list[float]
+    chain: ChainStats | None = None
+    """The graph chain's counts (lost and watchdog periods, holds); None for a batch member."""
+
+
+def _float32_array(x: np.ndarray) -> np.ndarray:
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
 
 
 def run_loop(
@@ -107,7 +121,16 @@ def run_loop(
     zeros: Any = 0.0,
     progress: ProgressFn | None = None,
 ) -> tuple[list[Any], Any]:
-    """The closed loop. ``zeros`` is 0.0 for one run or np.zeros(N) for a batch of N.
+    """The vectorised closed loop of the batch path: ``zeros`` is np.zeros(N) for N runs.
+
+    The fault-free chain with numpy arrays: the roll from the two heights as the estimator
+    computes it with both sensors good (float32 heights, as sensor_msgs/Range carries them),
+    the setpoint generator, the velocity observer and the control law, the valve command
+    held over the next period. With healthy sensors and inputs the gates and the valve logic
+    pass every period through unchanged, so a batch member gives the single run's trace
+    (`run_chain`; tests/boom_sim/test_simulate.py holds them to 1e-9); scenarios with faults
+    or sensor dropouts need the single run (`boom_sim.batch.run_batch` refuses them).
+    ``zeros`` 0.0 runs the same loop with floats.
 
     ``on_step(k, roll_err, roll_meas, stroke, setpoint, u, p_load, ctrl)`` is called after
     each control period with the true and measured signals of that period.
@@ -123,15 +146,17 @@ def run_loop(
     observer = control.observer.make(dt, zeros)
     ctrl = make_controller(controller, dt, ops, zeros, arc=control.arc, pi=control.pi)
     atan = ops.atan
+    wire = float32 if isinstance(zeros, float) else _float32_array
     delayed = control.compute_delay_steps == 1
     u_hold = zeros * 0.0
     roll_meas = zeros * 0.0
     next_report = time.perf_counter() + 0.5
     for k in range(n):
         m = rig.measure()
-        # roll estimate: paper eq. 1; a sensor dropout holds the last estimate
+        # roll estimate: paper eq. 1 on the heights as the wire carries them; without a
+        # reading the last estimate is held (the batch path runs no such scenario)
         if m.left_ok and m.right_ok:
-            roll_meas = atan((m.height_left_m - m.height_right_m) / spacing)
+            roll_meas = atan((wire(m.height_left_m) - wire(m.height_right_m)) / spacing)
         y_m = m.stroke_meas_m
         v_hat = observer.update(y_m)
         sp = setpoint.step(roll_meas, y_m)
@@ -146,6 +171,66 @@ def run_loop(
             next_report = time.perf_counter() + 0.5
     state = rig.state
     return state, ctrl
+
+
+def chain_for(control: ControlConfig, controller: str, dt_s: float,
+              params: ChainParams | None = None) -> OfflineChain:
+    """The graph's chain (estimator, gates, valve logic) for ``control`` and ``controller``."""
+    law = LawConfig(controller=controller, arc=control.arc, pi=control.pi,
+                    observer=control.observer)
+    lay = control.layout
+    return OfflineChain(dt_s, law, SuspensionModel(), control.setpoint,
+                        (lay.left_position_m, lay.right_position_m), params,
+                        (LASER_MIN_RANGE_M, LASER_MAX_RANGE_M))
+
+
+def run_chain(
+    signals: InputSignals,
+    params: Any,
+    controller: str,
+    control: ControlConfig,
+    sensors: SensorConfig,
+    seed: int,
+    on_step: Callable[..., None],
+    progress: ProgressFn | None = None,
+    chain_params: ChainParams | None = None,
+) -> tuple[list[float], OfflineChain]:
+    """One run through the graph's chain (boom_sim.chain): the single-run loop.
+
+    Each period the rig is sampled, the sample goes through the chain as the lockstep graph
+    sends it (a sensor dropout sends no message, no reading sends +Inf, stop_state sends no
+    cylinder state), and the voltage the chain applies is held over the next period
+    (``compute_delay_steps`` 1, as the graph's plant does) or this one (0).
+    ``on_step(k, roll_err, roll_meas, stroke, setpoint, u, p_load, ctrl)`` as in `run_loop`.
+
+    Returns:
+        The final plant state and the chain (its counts in ``chain.stats``).
+    """
+    n = signals.n_steps
+    rig = SimulatedRig(SCALAR_OPS, signals, params, sensors, [seed], control.layout, 0.0)
+    chain = chain_for(control, controller, signals.dt_s, chain_params)
+    law = chain.controller.stage.law
+    gate = chain.setpoint
+    delayed = control.compute_delay_steps == 1
+    inf = math.inf
+    u_hold = 0.0
+    next_report = time.perf_counter() + 0.5
+    for k in range(n):
+        m = rig.measure()
+        left = (m.height_left_m if m.left_ok else inf) if m.left_sent else None
+        right = (m.height_right_m if m.right_ok else inf) if m.right_sent else None
+        state = ((m.stroke_meas_m, m.pressure_a_meas_pa, m.pressure_b_meas_pa)
+                 if m.state_sent else None)
+        u_cmd = chain.step(k, left, right, state)
+        u_now = u_hold if delayed else u_cmd
+        u_hold = u_cmd
+        on_step(k, m.roll_to_target_rad, chain.roll_rad, m.stroke_m, gate.last.position_m,
+                u_now, m.load_pressure_pa, law.controller)
+        rig.advance(u_now)
+        if progress is not None and (k & 1023) == 0 and time.perf_counter() >= next_report:
+            progress(k / n)
+            next_report = time.perf_counter() + 0.5
+    return rig.state, chain
 
 
 def simulate(
@@ -190,17 +275,15 @@ def simulate(
             thetas.append(ctrl.theta_hat)
 
     t0 = time.perf_counter()
-    final, _ = run_loop(
-        SCALAR_OPS, signals, params, controller, control, scenario.sensors,
-        [scenario.seed if seed is None else seed], on_step, 0.0, progress,
-    )
+    final, chain = run_chain(signals, params, controller, control, scenario.sensors,
+                             scenario.seed if seed is None else seed, on_step, progress)
     wall = time.perf_counter() - t0
     data = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     data["t_s"] = np.arange(n) * dt
     data["platform_roll_rad"] = signals.platform_roll_half_rad[: 2 * n : 2].copy()
     data["target_roll_rad"] = signals.target_roll_rad.copy()
     theta = np.asarray(thetas, dtype=float) if want_theta else None
-    return RunResult(Trace(data, theta), wall, final)
+    return RunResult(Trace(data, theta), wall, final, chain.stats)
 
 
 

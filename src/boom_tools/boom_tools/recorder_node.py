@@ -48,9 +48,10 @@ from boom_ros_toolkit.ros_params import (
     noted_signals,
 )
 from boom_tools.bag_io import PARAMETERS_KEY, BagError, SplitBagWriter, check_writable
-from boom_tools.recorder import SCHEMA, RecorderCounters, default_bag_name, writer_for
+from boom_tools.recorder import RecorderCounters, default_bag_name, writer_for
+from boom_tools.recorder_params import SCHEMA
 
-__all__ = ["SCHEMA", "RecorderNode", "main"]
+__all__ = ["RecorderNode", "main"]
 
 STORAGE_ERRORS = (OSError, sqlite3.Error)
 """What writing a bag raises when the disk fills or the file goes: OSError (MCAP, metadata),

@@ -34,9 +34,10 @@ from rosgraph_msgs.msg import Clock
 from boom_ros_toolkit.ros_messages import message_class, time_of_ns
 from boom_ros_toolkit.ros_params import ParameterError, declare_schema, init_ros, make_node
 from boom_tools.bag_io import BagError, check_bag_types, read_messages
-from boom_tools.replay import SCHEMA, Player, select_topics
+from boom_tools.replay import Player, select_topics
+from boom_tools.replay_params import SCHEMA
 
-__all__ = ["SCHEMA", "ReplayNode", "main"]
+__all__ = ["ReplayNode", "main"]
 
 _MAX_PER_TICK = 200
 """Messages published per timer tick at most (a 2 kHz graph has about 11 per 0.5 ms)."""

@@ -1,8 +1,9 @@
 """rerun_view: the live rerun view of the graph, off the control path.
 
 Nothing of the view runs on the executor that runs the control chain. The node subscribes the
-graph's topics (parameter ``sources``, boom_tools.live_view.SOURCES) on a helper node that no
-executor spins, so no Python callback runs per message; a polling thread takes what came.
+graph's topics (parameter ``sources``, boom_tools.rerun_view_params.SOURCES) on a helper node
+that no executor spins, so no Python callback runs per message; a polling thread takes what
+came.
 
 - With ``decimated`` (the default) it reads the ``<topic>/view`` copies that the nodes publish
   (boom_ros_toolkit.ros_view): no topic of the graph gets a reader, and each copy comes as
@@ -63,16 +64,16 @@ from boom_ros_toolkit.ros_params import ParameterError, declare_schema_or_destro
 from boom_ros_toolkit.ros_view import type_name
 from boom_tools.live_view import (
     CONTROL_RATE,
-    SCHEMA,
     BackgroundLogger,
     LiveSample,
     SampleGate,
     view_topics,
 )
+from boom_tools.rerun_view_params import SCHEMA
 from boom_tools.traces import PLATFORM_DOFS
 
-__all__ = ["FIELDS", "SCHEMA", "RerunViewNode", "main", "sample_from_messages",
-           "sample_from_values", "stamp_ns"]
+__all__ = ["FIELDS", "RerunViewNode", "main", "sample_from_messages", "sample_from_values",
+           "stamp_ns"]
 
 LATEST = QoSProfile(
     reliability=QoSReliabilityPolicy.BEST_EFFORT, history=QoSHistoryPolicy.KEEP_LAST, depth=1,

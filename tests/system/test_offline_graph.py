@@ -1,0 +1,59 @@
+"""One roll path: every fault scenario gives the same indices offline and through the graph.
+
+The offline simulator (boom_sim.simulate) runs the graph's own estimator, gates and valve
+logic (boom_sim.chain); the lockstep graph runs them inside the nodes. Each scenario of
+scenarios/faults/ (sensor dropouts, no reading, stuck, spikes, a stopped cylinder state) goes
+through both with the ARC; their M_e, μ and σ agree within 2 %, and so do the periods the
+graph's plant declared lost and the chain's.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from boom_bringup.ros_graph import run_in_process
+from boom_plant_sim.scenario import load_scenario
+from boom_sim.simulate import run_metrics, simulate
+from domains import domain_ids
+
+ROOT = Path(__file__).resolve().parents[2]
+FAULTS = sorted((ROOT / "scenarios" / "faults").glob("*.yaml"))
+DOMAIN = next(domain_ids(14, 6))
+"""One id for every run: each graph is alone in this process, with discovery off."""
+
+
+@pytest.fixture(scope="module")
+def local_discovery() -> Iterator[None]:
+    """Every node of the graph is in this process: no discovery beyond it."""
+    saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+    yield
+    if saved is None:
+        del os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    else:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+
+
+def test_every_fault_scenario_is_covered() -> None:
+    assert len(FAULTS) >= 7, FAULTS
+
+
+@pytest.mark.parametrize("path", FAULTS, ids=lambda p: p.stem)
+def test_fault_scenario_offline_equals_graph(path: Path, local_discovery: None) -> None:
+    scenario = load_scenario(path)
+    result = simulate(scenario, "arc")
+    offline = run_metrics(result, scenario)
+    # lockstep_timeout_s 10 s: a stall of this shared machine must not lose a period that the
+    # chain answers (a lost period is a 0 V period in both, but only where the chain loses it)
+    graph: dict[str, Any] = run_in_process(
+        str(path), "arc", ROOT / "config", domain_id=DOMAIN,
+        extra_params={"plant_sim": {"lockstep_timeout_s": 10.0}})
+    for key in ("Me_deg", "mu_deg", "sigma_deg"):
+        assert offline[key] == pytest.approx(graph[key], rel=0.02), (key, offline, graph)
+    assert result.chain is not None
+    assert result.chain.lost == graph["lost_commands"]
