@@ -1,10 +1,11 @@
-"""Tests of boom_plant_sim.scenario."""
+"""Tests of boom_plant_sim.scenario (the schema and loading) and scenario_model."""
 
 from __future__ import annotations
 
 import copy
 import math
 from collections.abc import Mapping
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +27,10 @@ from boom_plant_sim.profiles import (
 )
 from boom_plant_sim.scenario import (
     DOF_NAMES,
+    FAULT_KINDS,
     PLANT_SCALE_NAMES,
     PLATFORM_BAND_HZ,
+    SCENARIO_SCHEMA,
     Dropout,
     MetricsWindow,
     PlatformMotion,
@@ -36,6 +39,7 @@ from boom_plant_sim.scenario import (
     load_scenario,
     parse_scenario,
 )
+from boom_ros_toolkit.schema import ListOf, OneOf, Record
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
@@ -65,6 +69,11 @@ def _error(data: Mapping[str, Any], tmp_path: Path | None = None, **kw: Any) -> 
     with pytest.raises(ScenarioError) as info:
         _parse(data, tmp_path, **kw)
     return str(info.value)
+
+
+def _names(message: str, path: str) -> bool:
+    """The message is about the key path: "<source>: <path> = <value>: ..." or "<path>: ..."."""
+    return f": {path}: " in message or f": {path} = " in message
 
 
 # --------------------------------------------------------------------------- paper files
@@ -147,6 +156,18 @@ def test_plant_scale_names_match_the_plant_model() -> None:
     from boom_plant_sim import plant
 
     assert tuple(plant.PLANT_SCALE_NAMES) == PLANT_SCALE_NAMES
+
+
+def test_the_schema_declares_the_fields_of_the_model() -> None:
+    sections = {key.name: key.spec for key in SCENARIO_SCHEMA.all_keys()}
+    sensors, platform, plant, faults = (
+        sections[name] for name in ("sensors", "platform", "plant", "faults"))
+    assert isinstance(sensors, Record) and isinstance(platform, Record)
+    assert isinstance(plant, Record) and isinstance(faults, ListOf)
+    assert sensors.names() == tuple(f.name for f in fields(SensorConfig))
+    assert platform.names() == DOF_NAMES
+    assert plant.names() == PLANT_SCALE_NAMES
+    assert isinstance(faults.item, OneOf) and tuple(faults.item.variants) == FAULT_KINDS
 
 
 def test_rig_band_matches_the_iso_synthesis_band() -> None:
@@ -237,9 +258,9 @@ def test_overrides_apply_before_validation() -> None:
 
 
 def test_overrides_are_validated() -> None:
-    with pytest.raises(ScenarioError, match=r"paper_tc1\.yaml: seed: -1 is out of range"):
+    with pytest.raises(ScenarioError, match=r"paper_tc1\.yaml: seed = -1: must be an integer"):
         load_scenario(SCENARIOS / "paper_tc1.yaml", overrides={"seed": -1})
-    with pytest.raises(ScenarioError, match="duration_s: nan is not a finite number"):
+    with pytest.raises(ScenarioError, match="duration_s = nan: must be a finite number"):
         load_scenario(SCENARIOS / "paper_tc1.yaml", overrides={"duration_s": float("nan")})
     with pytest.raises(ScenarioError, match=r"metrics\.period_s"):
         load_scenario(SCENARIOS / "paper_tc1.yaml", overrides={"duration_s": 15})
@@ -257,17 +278,17 @@ def test_overrides_are_validated() -> None:
         (
             lambda d: d.update(durration_s=3),
             "durration_s",
-            "unknown key; allowed keys at the top level",
+            "unknown key (did you mean duration_s?); known: name, description, duration_s,",
         ),
         (
             lambda d: d["platform"].update(rol={}),
             "platform.rol",
-            "allowed keys in platform: roll, pitch",
+            "unknown key (did you mean roll?); known: roll, pitch, yaw, surge, sway, heave",
         ),
         (
             lambda d: d["platform"]["roll"].update(freq=1),
             "platform.roll.freq",
-            "allowed keys in platform.roll",
+            "unknown key; known: kind, amplitude_deg, frequency_hz, phase_deg, offset_deg",
         ),
         (lambda d: d.update(plant={"mass_scale": 1.0}), "plant.mass_scale", "bulk_modulus_scale"),
         (lambda d: d.update(sensors={"noise": 1.0}), "sensors.noise", "height_noise_std_m"),
@@ -276,7 +297,7 @@ def test_overrides_are_validated() -> None:
             "metrics.cycles",
             "window_s, last_cycles, period_s",
         ),
-        (lambda d: d.update(target={"pitch": {}}), "target.pitch", "allowed keys in target: roll"),
+        (lambda d: d.update(target={"pitch": {}}), "target.pitch", "unknown key; known: roll"),
         # missing / wrong unit suffix
         (
             lambda d: d["platform"].update(
@@ -315,155 +336,177 @@ def test_overrides_are_validated() -> None:
         (
             lambda d: d["platform"]["roll"].update(frequency_hz=50),
             "platform.roll.frequency_hz",
-            "50 is out of range; allowed: 0.01 to 35 Hz",
+            "= 50: must be a finite number in [0.01, 35] [Hz] (the motion platform's band)",
         ),
         (
             lambda d: d["platform"]["roll"].update(frequency_hz=0.001),
             "platform.roll.frequency_hz",
-            "0.01 to 35 Hz",
+            "= 0.001: must be a finite number in [0.01, 35] [Hz]",
         ),
         (
             lambda d: d["platform"]["roll"].update(amplitude_deg=12),
             "platform.roll.amplitude_deg",
-            "0 to 10 deg",
+            "= 12: must be a finite number in [0, 10] [deg] (the motion platform's range)",
         ),
         (
             lambda d: d["platform"]["roll"].update(amplitude_deg=-1),
             "platform.roll.amplitude_deg",
-            "out of range",
+            "= -1: must be a finite number in [0, 10] [deg]",
         ),
         (
             lambda d: d["platform"].update(
                 heave={"kind": "sine", "amplitude_m": 0.5, "frequency_hz": 1}
             ),
             "platform.heave.amplitude_m",
-            "0 to 0.4 m",
+            "= 0.5: must be a finite number in [0, 0.4] [m]",
         ),
         (
             lambda d: d["platform"]["roll"].update(amplitude_deg=8, offset_deg=5),
             "platform.roll.amplitude_deg",
-            "exceeds the motion platform's range",
+            "= 8.0: must be <= 10 - |offset_deg| = 5 [deg] (amplitude_deg + |offset_deg| = 13 deg"
+            " exceeds the motion platform's range)",
         ),
         (
             lambda d: d.update(
                 target={"roll": {"kind": "paper_tc2", "amplitude_deg": 13, "frequency_hz": 0.2}}
             ),
             "target.roll.amplitude_deg",
-            "pi/4",
+            "= 13: must be a finite number in [0, 12.732395447351628] [deg] (the peak amplitude_deg"
+            " * pi/4 must stay within the target roll range",
         ),
         (
             lambda d: d.update(
                 target={"roll": {"kind": "paper_tc2", "amplitude_deg": 3, "frequency_hz": 8}}
             ),
             "target.roll.frequency_hz",
-            "5th harmonic",
+            "= 8: must be a finite number in [0.01, 7] [Hz] (its 5th harmonic must stay within",
         ),
-        (lambda d: d.update(duration_s=4000), "duration_s", "> 0 and <= 3600 s"),
-        (lambda d: d.update(duration_s=0), "duration_s", "out of range"),
-        (lambda d: d.update(control_period_s=0.05), "control_period_s", "0.0001 to 0.01 s"),
-        (lambda d: d.update(plant={"leakage_scale": 6.0}), "plant.leakage_scale", "0.2 to 5"),
-        (lambda d: d.update(seed=-2), "seed", "out of range"),
-        (lambda d: d.update(metrics={"window_s": 20}), "metrics.window_s", "out of range"),
+        (lambda d: d.update(duration_s=4000), "duration_s", "= 4000: must be a finite number in"
+         " (0, 3600] [s]"),
+        (lambda d: d.update(duration_s=0), "duration_s", "= 0: must be a finite number in (0,"),
+        (lambda d: d.update(control_period_s=0.05), "control_period_s",
+         "= 0.05: must be a finite number in [0.0001, 0.01] [s]"),
+        (lambda d: d.update(duration_s=0.005, control_period_s=0.008), "control_period_s",
+         "= 0.008: must be <= duration_s = 0.005 [s]"),
+        (lambda d: d.update(plant={"leakage_scale": 6.0}), "plant.leakage_scale",
+         "= 6.0: must be a finite number in [0.2, 5] (true plant / controller nominal)"),
+        (lambda d: d.update(seed=-2), "seed",
+         "= -2: must be an integer in [0, 9223372036854775807]"),
+        (lambda d: d.update(metrics={"window_s": 20}), "metrics.window_s",
+         "= 20: must be a finite number in (0, 10] [s] (at most duration_s)"),
         (
             lambda d: d.update(metrics={"last_cycles": 2, "period_s": 6}),
             "metrics.period_s",
-            "longer than duration_s",
+            "the window (12 s) is longer than duration_s (10 s); allowed: window <= duration_s",
         ),
         (
             lambda d: d.update(metrics={"window_s": 2, "last_cycles": 1}),
-            "metrics.last_cycles",
-            "cannot be combined",
+            "metrics",
+            "window_s = 2.0 cannot be combined with last_cycles = 1; set window_s, or last_cycles"
+            " with period_s",
         ),
         (
             lambda d: d.update(
                 sensors={"dropouts": [{"sensor": "left", "start_s": 9.0, "duration_s": 2.0}]}
             ),
             "sensors.dropouts[0].duration_s",
-            "end within the run",
+            "= 2.0: must be a finite number in (0, 1] [s] (the dropout must end within the run)",
         ),
         (
             lambda d: d.update(
                 sensors={"dropouts": [{"sensor": "middle", "start_s": 1.0, "duration_s": 2.0}]}
             ),
             "sensors.dropouts[0].sensor",
-            "left, right",
+            "= 'middle': must be one of 'left', 'right'",
         ),
         (
             lambda d: d.update(sensors={"dropouts": [{"sensor": "left", "start_s": 1.0}]}),
             "sensors.dropouts[0].duration_s",
-            "is required",
+            "missing; must be a finite number in (0, 9] [s]",
         ),
         (
             lambda d: d.update(sensors={"height_noise_std_m": -1e-3}),
             "sensors.height_noise_std_m",
-            "0 to 0.05 m",
+            "= -0.001: must be a finite number in [0, 0.05] [m]",
         ),
         (
             lambda d: d.update(sensors={"pressure_quantization_pa": 0}),
             "sensors.pressure_quantization_pa",
-            "> 0 and <= 1e+06 Pa",
+            "= 0: must be a finite number in (0, 1000000] [Pa]",
         ),
         # non-finite numbers
         (
             lambda d: d["platform"]["roll"].update(amplitude_deg=float("nan")),
             "platform.roll.amplitude_deg",
-            "nan is not a finite number",
+            "= nan: must be a finite number in [0, 10] [deg]",
         ),
         (
             lambda d: d["platform"]["roll"].update(frequency_hz=float("inf")),
             "platform.roll.frequency_hz",
-            "not a finite number",
+            "= inf: must be a finite number",
         ),
         (
             lambda d: d.update(plant={"leakage_scale": float("-inf")}),
             "plant.leakage_scale",
-            "not a finite number",
+            "= -inf: must be a finite number",
         ),
         # wrong types
         (
             lambda d: d["platform"]["roll"].update(frequency_hz="fast"),
             "platform.roll.frequency_hz",
-            "expected a number, got string 'fast'",
+            "= 'fast': must be a finite number",
         ),
         (
             lambda d: d["platform"]["roll"].update(amplitude_deg=True),
             "platform.roll.amplitude_deg",
-            "expected a number, got boolean",
+            "= True: must be a finite number",
         ),
-        (lambda d: d.update(seed=1.5), "seed", "expected an integer"),
-        (lambda d: d.update(seed=True), "seed", "expected an integer, got boolean"),
-        (lambda d: d.update(platform=[1, 2]), "platform", "expected a mapping, got list"),
-        (lambda d: d["platform"].update(roll=None), "platform.roll", "use {kind: zero}"),
+        (lambda d: d.update(seed=1.5), "seed", "= 1.5: must be an integer"),
+        (lambda d: d.update(seed=2.0), "seed", "= 2.0: must be an integer"),
+        (lambda d: d.update(seed=True), "seed", "= True: must be an integer"),
+        (lambda d: d.update(seed=2**63), "seed", "= 9223372036854775808: must be an integer in"),
+        (lambda d: d.update(platform=[1, 2]), "platform",
+         "= [1, 2]: must be a mapping with keys roll, pitch, yaw, surge, sway, heave"),
+        (lambda d: d["platform"].update(roll=None), "platform.roll",
+         "= None: must be a mapping with kind one of 'zero', 'sine', 'paper_tc2', 'multisine',"
+         " 'iso8608', 'csv' ({kind: zero} is a still DOF)"),
         (
             lambda d: d["platform"]["roll"].update(kind="square"),
             "platform.roll.kind",
-            "zero, sine, paper_tc2",
+            "= 'square': must be one of 'zero', 'sine', 'paper_tc2',",
         ),
-        (lambda d: d["platform"]["roll"].pop("kind"), "platform.roll.kind", "is required"),
-        (lambda d: d.update(name=3), "name", "expected a string"),
+        (lambda d: d["platform"]["roll"].pop("kind"), "platform.roll.kind",
+         "missing; must be one of 'zero', 'sine',"),
+        (lambda d: d.update(name=3), "name",
+         "= 3: must be a non-empty one-line string of at most 200 characters"),
+        (lambda d: d.update(name=" "), "name", "= ' ': must be a non-empty one-line string"),
+        (lambda d: d.update(name="a\nb"), "name", "= 'a\\nb': must be a non-empty one-line"),
+        (lambda d: d.update(name="x" * 201), "name", "of at most 200 characters"),
+        (lambda d: d.update(description=None), "description", "= None: must be a string"),
         (
             lambda d: d.update(sensors={"dropouts": {"sensor": "left"}}),
             "sensors.dropouts",
-            "expected a list",
+            "= {'sensor': 'left'}: must be a list of at most 1000 dropouts",
         ),
         (
             lambda d: d["platform"].update(roll={"kind": "multisine", "components": []}),
             "platform.roll.components",
-            "1 to 100",
+            "= []: must be a list of 1 to 100 components",
         ),
         (
             lambda d: d["platform"].update(
                 roll={"kind": "multisine", "components": [{"amplitude_deg": 1, "frequency_hz": 99}]}
             ),
             "platform.roll.components[0].frequency_hz",
-            "0.01 to 35 Hz",
+            "= 99: must be a finite number in [0.01, 35] [Hz]",
         ),
         # missing required
-        (lambda d: d.pop("duration_s"), "duration_s", "is required"),
+        (lambda d: d.pop("duration_s"), "duration_s",
+         "missing; must be a finite number in (0, 3600] [s]"),
         (
             lambda d: d["platform"]["roll"].pop("frequency_hz"),
             "platform.roll.frequency_hz",
-            "is required",
+            "missing; must be a finite number in [0.01, 35] [Hz]",
         ),
         # iso8608 restrictions
         (
@@ -471,21 +514,23 @@ def test_overrides_are_validated() -> None:
                 pitch={"kind": "iso8608", "road_class": "A", "speed_mps": 4, "track_m": 2}
             ),
             "platform.pitch.kind",
-            "only valid for platform.roll, platform.heave and target.roll",
+            "= 'iso8608': must be one of 'zero', 'sine', 'paper_tc2', 'multisine', 'csv' ({kind:"
+            " zero} is a still DOF; iso8608 is only valid for platform.roll, platform.heave and"
+            " target.roll)",
         ),
         (
             lambda d: d["platform"].update(
                 roll={"kind": "iso8608", "road_class": "Z", "speed_mps": 4, "track_m": 2}
             ),
             "platform.roll.road_class",
-            "A, B, C, D, E, F, G, H",
+            "= 'Z': must be one of 'A', 'B', 'C', 'D', 'E', 'F', 'G', 'H'",
         ),
         (
             lambda d: d["platform"].update(
                 roll={"kind": "iso8608", "road_class": "A", "speed_mps": 4}
             ),
             "platform.roll.track_m",
-            "is required",
+            "missing; must be a finite number in [0.5, 30] [m]",
         ),
     ],
 )
@@ -494,7 +539,7 @@ def test_each_error_names_the_key_path(edit: Any, path: str, phrase: str) -> Non
     edit(data)
     message = _error(data)
     assert message.startswith("scenario 'test': ")
-    assert f": {path}: " in message, message
+    assert _names(message, path), message
     assert phrase in message, message
 
 
@@ -635,14 +680,14 @@ def test_yaml_nan_and_unreadable_file(tmp_path: Path) -> None:
         "duration_s: 10\nplatform:\n  roll: {kind: sine, amplitude_deg: .nan, frequency_hz: 1}\n"
     )
     with pytest.raises(
-        ScenarioError, match=r"nan\.yaml: platform\.roll\.amplitude_deg: nan is not a finite"
+        ScenarioError, match=r"nan\.yaml: platform\.roll\.amplitude_deg = nan: must be a finite"
     ):
         load_scenario(path)
     with pytest.raises(ScenarioError, match="cannot read the scenario file"):
         load_scenario(tmp_path / "absent.yaml")
     empty = tmp_path / "empty.yaml"
     empty.write_text("")
-    with pytest.raises(ScenarioError, match="top level: expected a mapping, got null"):
+    with pytest.raises(ScenarioError, match="top level = None: must be a mapping with keys name,"):
         load_scenario(empty)
 
 
@@ -697,13 +742,13 @@ def test_random_amplitudes_beyond_10_deg_are_always_rejected(
     section = {"target": {"roll": spec}} if dof == "target" else {"platform": {dof: spec}}
     message = _error({"duration_s": 2.0, **section})
     prefix = "target.roll" if dof == "target" else f"platform.{dof}"
-    assert f": {prefix}.amplitude_deg: " in message
-    assert "out of range" in message
+    expected = f": {prefix}.amplitude_deg = {amp!r}: must be a finite number in [0, 10] [deg]"
+    assert expected in message
 
 
 # --------------------------------------------------------------------------- injected faults
 
-from boom_plant_sim.scenario import FAULT_KINDS, Fault  # noqa: E402
+from boom_plant_sim.scenario import Fault  # noqa: E402
 
 FAULT_FILES = sorted((SCENARIOS / "faults").glob("*.yaml"))
 
@@ -749,51 +794,61 @@ def test_faults_parse_with_their_defaults() -> None:
 @pytest.mark.parametrize(
     ("fault", "path", "phrase"),
     [
-        ({"sensor": "left", "start_s": 1, "duration_s": 1}, "faults[0].kind", "is required"),
+        ({"sensor": "left", "start_s": 1, "duration_s": 1}, "faults[0].kind",
+         "missing; must be one of 'dropout', 'no_reading', 'stuck', 'spike', 'stop_state'"),
         ({"kind": "glitch", "sensor": "left", "start_s": 1, "duration_s": 1}, "faults[0].kind",
-         "one of dropout, no_reading, stuck, spike, stop_state"),
+         "= 'glitch': must be one of 'dropout', 'no_reading', 'stuck', 'spike', 'stop_state'"),
         ({"kind": "dropout", "sensor": "middle", "start_s": 1, "duration_s": 1},
-         "faults[0].sensor", "one of left, right"),
+         "faults[0].sensor", "= 'middle': must be one of 'left', 'right'"),
         ({"kind": "stop_state", "sensor": "left", "start_s": 1, "duration_s": 1},
-         "faults[0].sensor", "one of state"),
-        ({"kind": "dropout", "start_s": 1, "duration_s": 1}, "faults[0].sensor", "is required"),
+         "faults[0].sensor", "= 'left': must be one of 'state'"),
+        ({"kind": "dropout", "start_s": 1, "duration_s": 1}, "faults[0].sensor",
+         "missing; must be one of 'left', 'right'"),
         ({"kind": "dropout", "sensor": "left", "start_s": 10, "duration_s": 1},
-         "faults[0].start_s", "within the run"),
+         "faults[0].start_s", "= 10: must be a finite number in [0, 10) [s] (within the run)"),
         ({"kind": "dropout", "sensor": "left", "start_s": -1, "duration_s": 1},
-         "faults[0].start_s", "out of range"),
+         "faults[0].start_s", "= -1: must be a finite number in [0, 10) [s]"),
         ({"kind": "dropout", "sensor": "left", "start_s": 9.5, "duration_s": 1},
-         "faults[0].duration_s", "must end within the run"),
+         "faults[0].duration_s",
+         "= 1: must be a finite number in (0, 0.5] [s] (the fault must end within the run)"),
         ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 0},
-         "faults[0].duration_s", "out of range"),
+         "faults[0].duration_s", "= 0: must be a finite number in (0, 9] [s]"),
         ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": float("nan")},
-         "faults[0].duration_s", "not a finite number"),
+         "faults[0].duration_s", "= nan: must be a finite number"),
         ({"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 1, "value_m": 1},
-         "faults[0].value_m", "unknown key"),
+         "faults[0].value_m", "unknown key; known: kind, sensor, start_s, duration_s"),
         ({"kind": "stuck", "sensor": "left", "start_s": 1, "duration_s": 1, "value_m": 1e3},
-         "faults[0].value_m", "out of range"),
+         "faults[0].value_m", "= 1000.0: must be a finite number in [-100, 100] [m]"),
         ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "period_s": 0.1},
-         "faults[0].amplitude_m", "is required"),
+         "faults[0].amplitude_m", "missing; must be a non-zero finite number in [-10, 10] [m]"),
         ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0,
-          "period_s": 0.1}, "faults[0].amplitude_m", "0 is not a spike"),
+          "period_s": 0.1}, "faults[0].amplitude_m",
+         "= 0: must be a non-zero finite number in [-10, 10] [m] (signed, added to the reading)"),
         ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0.1,
-          "period_s": 1e-5}, "faults[0].period_s", "from the control period"),
+          "period_s": 1e-5}, "faults[0].period_s",
+         "= 1e-05: must be a finite number in [0.0005, 10] [s] (from the control period"),
         ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0.1,
-          "period_s": 0.1, "width_s": 0.1}, "faults[0].width_s", "shorter than period_s"),
+          "period_s": 0.1, "width_s": 0.1}, "faults[0].width_s",
+         "= 0.1: must be a finite number in [0, 0.1) [s] (shorter than period_s"),
+        ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": 0.1,
+          "period_s": 0.1, "width_s": None}, "faults[0].width_s", "= None: must be a finite"),
         ({"kind": "spike", "sensor": "left", "start_s": 1, "duration_s": 1, "amplitude_m": True,
-          "period_s": 0.1}, "faults[0].amplitude_m", "expected a number, got boolean"),
+          "period_s": 0.1}, "faults[0].amplitude_m", "= True: must be a non-zero finite number"),
     ],
 )
 def test_fault_errors_name_the_key_path(fault: dict[str, Any], path: str, phrase: str) -> None:
     message = _error(_with_faults(fault))
-    assert f": {path}: " in message, message
+    assert _names(message, path), message
     assert phrase in message, message
 
 
 def test_faults_must_be_a_bounded_list() -> None:
-    assert "faults: expected a list of faults, got mapping" in _error(
+    assert "faults = {'kind': 'dropout'}: must be a list of at most 1000 faults" in _error(
         {**_base(), "faults": {"kind": "dropout"}})
     many = [{"kind": "dropout", "sensor": "left", "start_s": 1, "duration_s": 1}] * 1001
-    assert "faults: has 1001 entries; allowed: at most 1000" in _error(_with_faults(*many))
+    assert "faults = <a list of 1001 entries>: must be a list of at most 1000 faults" in _error(
+        _with_faults(*many))
+    assert _parse({**_base(), "faults": None}).faults == ()
 
 
 def test_faults_act_on_the_rig_samples() -> None:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from pathlib import Path
 
 import pytest
 import yaml
@@ -10,8 +12,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from boom_ros_toolkit.schema import (
+    Check,
+    DocumentError,
+    Key,
+    ListOf,
+    OneOf,
     Param,
+    Record,
+    Ref,
     Schema,
+    Value,
     greater_than,
     topic_name_problem,
     valid_topic_names,
@@ -322,3 +332,248 @@ def test_valid_topic_names_cross_check() -> None:
 def test_all_example_params_have_their_default_accepted() -> None:
     for p in ALL:
         assert p.check(p.default) is None
+
+
+# --- documents: Value, Record, ListOf, OneOf, Ref, Check -------------------------------------
+
+
+def _refusal(schema: Record, data: object, **kw: object) -> str:
+    with pytest.raises(DocumentError) as info:
+        schema.validate(data, **kw)  # type: ignore[arg-type]
+    return str(info.value)
+
+
+def test_a_value_says_what_is_allowed_in_the_words_of_a_param() -> None:
+    """The same rule, as a node parameter and as a document value, is described alike."""
+    doc = Record((
+        Key("k1", Value(float, "1/s", min=0.0, exclusive_min=True), required=True),
+        Key("pos", Value(float, "m", min=-50.0, max=50.0), required=True),
+        Key("every", Value(int, min=1, max=1000), required=True),
+        Key("mode", Value(str, choices=("arc", "pi", "passive")), required=True),
+        Key("on", Value(bool), required=True),
+    ))
+    good = {"k1": 3.0, "pos": 0.0, "every": 20, "mode": "arc", "on": True}
+    for param, key, bad in ((GAIN, "k1", -3.0), (POS, "pos", 60.0), (COUNT, "every", 0),
+                            (MODE, "mode", "ARC"), (FLAG, "on", 1)):
+        problem = param.check(bad)
+        assert problem is not None
+        assert _refusal(doc, {**good, key: bad}) == problem.replace(param.name, key, 1)
+
+
+@pytest.mark.parametrize(
+    ("value", "data", "message"),
+    [
+        (Value(float, "s", min=0.0, max=10.0, exclusive_max=True), 10.0,
+         "t = 10.0: must be a finite number in [0, 10) [s]"),
+        (Value(float, "s", max=10.0, exclusive_max=True), 10,
+         "t = 10: must be a finite number < 10 [s]"),
+        (Value(float, "m", min=-1.0, max=1.0, nonzero=True, why="signed"), 0,
+         "t = 0: must be a non-zero finite number in [-1, 1] [m] (signed)"),
+        (Value(float), True, "t = True: must be a finite number"),
+        (Value(float), math.nan, "t = nan: must be a finite number"),
+        (Value(float), -math.inf, "t = -inf: must be a finite number"),
+        (Value(float), 10**400, "t = " + str(10**400) + ": must be a finite number"),
+        (Value(int, min=0, max=2**63 - 1), 2**63, "t = 9223372036854775808: must be an integer in "
+         "[0, 9223372036854775807]"),
+        (Value(int), 2.0, "t = 2.0: must be an integer"),
+        (Value(int), False, "t = False: must be an integer"),
+        (Value(str, non_blank=True, one_line=True, max_length=3), " \t",
+         "t = ' \\t': must be a non-empty one-line string of at most 3 characters"),
+        (Value(str, one_line=True), "a\nb", "t = 'a\\nb': must be a one-line string"),
+        (Value(str, max_length=3), "abcd", "t = 'abcd': must be a string of at most 3 characters"),
+        (Value(str), None, "t = None: must be a string"),
+        (Value(Path, why="a CSV file"), "  ", "t = '  ': must be a non-empty path (a CSV file)"),
+        (Value(Path), 3, "t = 3: must be a non-empty path"),
+        (Value(bool), "yes", "t = 'yes': must be true or false"),
+    ],
+)
+def test_values_refuse_with_the_key_the_value_and_the_rule(
+    value: Value, data: object, message: str
+) -> None:
+    assert _refusal(Record((Key("t", value),)), {"t": data}) == message
+
+
+def test_values_accept_normalize_and_convert() -> None:
+    doc = Record((
+        Key("a_deg", Value(float, "deg", min=-10.0, max=10.0, convert=math.radians),
+            required=True, store_as="a_rad"),
+        Key("n", Value(int, min=0), default=3),
+        Key("f", Value(float), default=1),
+        Key("p", Value(Path), required=True),
+        Key("q", Value(Path), required=True),
+        Key("opt", Value(float), nullable=True),
+    ))
+    out = doc.validate({"a_deg": 3, "p": "r.csv", "q": "/abs/r.csv", "opt": None},
+                       base_dir=Path("/base"))
+    assert out == {"a_rad": math.radians(3), "n": 3, "f": 1.0, "p": Path("/base/r.csv"),
+                   "q": Path("/abs/r.csv"), "opt": None}
+    assert type(out["f"]) is float
+    assert doc.validate({"a_deg": 0, "p": "r.csv", "q": "x"})["p"] == Path("r.csv")
+
+
+def test_records_refuse_unknown_missing_and_non_string_keys() -> None:
+    doc = Record(
+        (Key("duration_s", Value(float, "s", min=0.0), required=True),
+         Key("section", Record((Key("roll", Value(float), default=0.0),)), default={},
+             nullable=True)),
+        hints={"duration": "a unit suffix is required: use duration_s"},
+    )
+    assert _refusal(doc, {"durration_s": 1}) == (
+        "durration_s: unknown key (did you mean duration_s?); known: duration_s, section")
+    assert _refusal(doc, {"bogus": 1}) == "bogus: unknown key; known: duration_s, section"
+    assert _refusal(doc, {"duration": 1}) == (
+        "duration: unknown key; a unit suffix is required: use duration_s; known: duration_s, "
+        "section")
+    assert _refusal(doc, {}) == "duration_s: missing; must be a finite number >= 0 [s]"
+    assert _refusal(doc, {"duration_s": 1, 3: 1}) == (
+        "top level: key 3 is not a string; known: duration_s, section")
+    assert _refusal(doc, None) == (
+        "top level = None: must be a mapping with keys duration_s, section")
+    assert _refusal(doc, {"duration_s": 1, "section": {"rol": 1}}) == (
+        "section.rol: unknown key (did you mean roll?); known: roll")
+    assert _refusal(doc, {"duration_s": 1, "section": [1]}) == (
+        "section = [1]: must be a mapping with keys roll")
+    # a nullable section: null is the same as absent, its defaults apply
+    assert doc.validate({"duration_s": 1, "section": None}) == {
+        "duration_s": 1.0, "section": {"roll": 0.0}}
+
+
+def test_lists_have_bounded_lengths_and_index_their_items() -> None:
+    doc = Record((Key("xs", ListOf(Record((Key("v", Value(int), required=True),)),
+                                   min_length=1, max_length=3, noun="points"), required=True),))
+    assert doc.validate({"xs": [{"v": 1}, {"v": 2}]}) == {"xs": ({"v": 1}, {"v": 2})}
+    assert _refusal(doc, {"xs": []}) == "xs = []: must be a list of 1 to 3 points"
+    assert _refusal(doc, {"xs": [{"v": 1}] * 40}) == (
+        "xs = <a list of 40 entries>: must be a list of 1 to 3 points")
+    assert _refusal(doc, {"xs": {"v": 1}}) == "xs = {'v': 1}: must be a list of 1 to 3 points"
+    assert _refusal(doc, {"xs": [{"v": 1}, {"v": "2"}]}) == "xs[1].v = '2': must be an integer"
+    assert _refusal(doc, {"xs": [{"v": 1}, {}]}) == "xs[1].v: missing; must be an integer"
+    assert "at most 5 things" in ListOf(Value(int), max_length=5, noun="things").allowed()
+
+
+def test_one_of_selects_the_record_by_its_kind() -> None:
+    profile = OneOf(
+        {"zero": Record(()),
+         "sine": Record((Key("f", Value(float, "Hz", min=0.0), required=True),))},
+        why="{kind: zero} is still",
+    )
+    doc = Record((Key("roll", profile, default={"kind": "zero"}),))
+    assert doc.validate({}) == {"roll": {"kind": "zero"}}
+    assert doc.validate({"roll": {"kind": "sine", "f": 2}}) == {"roll": {"kind": "sine", "f": 2.0}}
+    assert _refusal(doc, {"roll": {"f": 2}}) == (
+        "roll.kind: missing; must be one of 'zero', 'sine' ({kind: zero} is still)")
+    assert _refusal(doc, {"roll": {"kind": "square"}}) == (
+        "roll.kind = 'square': must be one of 'zero', 'sine' ({kind: zero} is still)")
+    assert _refusal(doc, {"roll": None}) == (
+        "roll = None: must be a mapping with kind one of 'zero', 'sine' ({kind: zero} is still)")
+    assert _refusal(doc, {"roll": {"kind": "zero", "f": 1}}) == (
+        "roll.f: unknown key; known: kind")
+    assert _refusal(doc, {"roll": {"kind": "sine"}}) == (
+        "roll.f: missing; must be a finite number >= 0 [Hz]")
+
+
+def test_refs_take_bounds_and_defaults_from_values_checked_before() -> None:
+    event = Record((
+        Key("start_s", Value(float, "s", min=0.0, max=Ref("duration_s"), exclusive_max=True),
+            required=True),
+        Key("length_s", Value(float, "s", min=0.0, exclusive_min=True,
+                              max=Ref("duration_s", minus="start_s")), required=True),
+        Key("width_s", Value(float, "s", min=0.0, max=Ref("length_s", sibling=True)),
+            default=0.0),
+        Key("seed", Value(int, min=0), default=Ref("seed")),
+    ))
+    doc = Record((
+        Key("duration_s", Value(float, "s", min=0.0), required=True),
+        Key("seed", Value(int, min=0), default=7),
+        Key("events", ListOf(event, max_length=10), default=[]),
+    ))
+    out = doc.validate({"duration_s": 10, "events": [{"start_s": 4, "length_s": 6}]})
+    assert out["events"] == ({"start_s": 4.0, "length_s": 6.0, "width_s": 0.0, "seed": 7},)
+    assert _refusal(doc, {"duration_s": 10, "events": [{"start_s": 10, "length_s": 1}]}) == (
+        "events[0].start_s = 10: must be a finite number in [0, 10) [s]")
+    assert _refusal(doc, {"duration_s": 10, "events": [{"start_s": 4, "length_s": 7}]}) == (
+        "events[0].length_s = 7: must be a finite number in (0, 6] [s]")
+    assert _refusal(doc, {"duration_s": 10, "events": [{"start_s": 4}]}) == (
+        "events[0].length_s: missing; must be a finite number in (0, 6] [s]")
+    bad_width = {"duration_s": 10, "events": [{"start_s": 4, "length_s": 1, "width_s": 2}]}
+    assert _refusal(doc, bad_width) == (
+        "events[0].width_s = 2: must be a finite number in [0, 1] [s]")
+
+
+def test_checks_run_where_they_stand_and_name_their_key() -> None:
+    def shorter(values: Mapping[str, float]) -> str | None:
+        return None if values["a"] <= values["b"] else f"<= b = {values['b']}"
+
+    doc = Record((
+        Key("a", Value(float), required=True),
+        Key("b", Value(float), required=True),
+        Check(shorter, key="a"),
+        Key("c", Value(int), default=0),
+        Check(lambda v: None if v["c"] != 13 else "c = 13 is unlucky"),
+    ))
+    # the check on a runs before c is checked
+    assert _refusal(doc, {"a": 2, "b": 1, "c": "x"}) == "a = 2.0: must be <= b = 1.0"
+    assert _refusal(doc, {"a": 1, "b": 2, "c": "x"}) == "c = 'x': must be an integer"
+    assert _refusal(doc, {"a": 1, "b": 2, "c": 13}) == "top level: c = 13 is unlucky"
+    nested = Record((Key("s", doc, required=True),))
+    assert _refusal(nested, {"s": {"a": 1, "b": 2, "c": 13}}) == "s: c = 13 is unlucky"
+    assert _refusal(nested, {"s": {"a": 3, "b": 2}}) == "s.a = 3.0: must be <= b = 2.0"
+
+
+def test_checks_see_values_before_conversion() -> None:
+    doc = Record((
+        Key("a_deg", Value(float, "deg", convert=math.radians), required=True, store_as="a_rad"),
+        Check(lambda v: None if v["a_deg"] <= 10.0 else "<= 10 [deg]", key="a_deg"),
+    ))
+    assert doc.validate({"a_deg": 10}) == {"a_rad": math.radians(10)}
+    assert _refusal(doc, {"a_deg": 11}) == "a_deg = 11.0: must be <= 10 [deg]"
+
+
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: Value(list),
+        lambda: Value(str, min=0.0),
+        lambda: Value(float, choices=("a",)),
+        lambda: Value(float, exclusive_max=True),
+        lambda: Value(float, min=2.0, max=1.0),
+        lambda: Value(float, max=math.inf),
+        lambda: Value(str, choices=()),
+        lambda: Value(int, one_line=True),
+        lambda: Key("a.b", Value(int)),
+        lambda: Key("a", Value(int), required=True, default=1),
+        lambda: Record((Key("a", Value(int)), Key("a", Value(int)))),
+        lambda: Record((Check(lambda v: None, key="a"), Key("a", Value(int)))),
+        lambda: Record((Key("w", Value(float, max=Ref("p", sibling=True))),
+                        Key("p", Value(float)))),
+        lambda: Record((Key("a", Value(int)),), hints={"a": "known"}),
+        lambda: OneOf({}),
+        lambda: OneOf({"x": Record((Key("kind", Value(str)),))}),
+        lambda: ListOf(Value(int), max_length=1, min_length=2),
+    ],
+)
+def test_an_inconsistent_document_schema_is_refused(build: object) -> None:
+    with pytest.raises((ValueError, TypeError)):
+        build()  # type: ignore[operator]
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
+@given(
+    lo=st.floats(-1e6, 1e6), span=st.floats(0.0, 1e6), x=st.one_of(finite, non_finite, junk),
+    excl_lo=st.booleans(), excl_hi=st.booleans(),
+)
+def test_random_numbers_are_accepted_exactly_within_their_bounds(
+    lo: float, span: float, x: object, excl_lo: bool, excl_hi: bool
+) -> None:
+    hi = lo + span
+    doc = Record((Key("x", Value(float, min=lo, max=hi, exclusive_min=excl_lo,
+                                 exclusive_max=excl_hi), required=True),))
+    inside = (
+        isinstance(x, float) and math.isfinite(x)
+        and (x > lo if excl_lo else x >= lo) and (x < hi if excl_hi else x <= hi)
+    )
+    if inside:
+        assert doc.validate({"x": x}) == {"x": x}
+    else:
+        message = _refusal(doc, {"x": x})
+        assert message.startswith("x = ") and ": must be a finite number in " in message

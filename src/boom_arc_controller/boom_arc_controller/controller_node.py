@@ -37,6 +37,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import qos_profile_parameter_events
 from std_srvs.srv import Trigger
 
+from boom_arc_controller.bumpless_switch import BumplessSwitch
 from boom_arc_controller.controller_params import SCHEMA, law_config
 from boom_arc_controller.controller_stage import (
     VALVE_NOT_APPLIED,
@@ -44,7 +45,13 @@ from boom_arc_controller.controller_stage import (
     ControllerGate,
     ControllerStage,
 )
-from boom_arc_controller.input_guards import PRIMARY, STATE, guard_report
+from boom_arc_controller.input_guards import (
+    PRIMARY,
+    STATE,
+    HoldState,
+    RejectionCounters,
+    guard_report,
+)
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
 from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
@@ -122,17 +129,17 @@ class ControllerNode(Node):
         return self.gate.stage
 
     @property
-    def law(self) -> Any:
+    def law(self) -> BumplessSwitch:
         """The active law and its bumpless switching (ControllerStage.law)."""
         return self.gate.stage.law
 
     @property
-    def hold(self) -> Any:
+    def hold(self) -> HoldState:
         """The hold state (ControllerStage.hold)."""
         return self.gate.stage.hold
 
     @property
-    def counters(self) -> Any:
+    def counters(self) -> RejectionCounters:
         """Rejected messages per input and kind (ControllerGate.counters)."""
         return self.gate.counters
 

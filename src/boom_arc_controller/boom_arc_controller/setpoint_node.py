@@ -34,7 +34,13 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from boom_arc_controller.input_guards import PRIMARY, STATE, guard_report
+from boom_arc_controller.input_guards import (
+    PRIMARY,
+    STATE,
+    HoldState,
+    RejectionCounters,
+    guard_report,
+)
 from boom_arc_controller.setpoint import SetpointConfig
 from boom_arc_controller.setpoint_params import SCHEMA
 from boom_arc_controller.setpoint_stage import SetpointGate, SetpointOutput, SetpointStage
@@ -90,12 +96,12 @@ class SetpointNode(Node):
         return self.gate.stage
 
     @property
-    def hold(self) -> Any:
+    def hold(self) -> HoldState:
         """The node's hold state (SetpointGate.hold)."""
         return self.gate.hold
 
     @property
-    def counters(self) -> Any:
+    def counters(self) -> RejectionCounters:
         """Rejected messages per input and kind (SetpointGate.counters)."""
         return self.gate.counters
 

@@ -17,23 +17,43 @@ of floats (a ROS double array). Rules:
 
 Every message has the form ``"<node>.<name> = <value!r>: <what is allowed>"``, e.g.
 ``"arc_controller.arc.k1 = -3.0: must be a finite number > 0 [1/s]"``.
+
+The same rules check documents: nested mappings read from a file, such as a scenario
+(boom_plant_sim.scenario). A document schema is a `Record` of `Key` entries whose specs are
+`Value` (a leaf, checked by the code that checks a `Param`), `Record`, `ListOf` (a list with a
+bounded length) or `OneOf` (a mapping whose ``kind`` selects its record); a `Check` is a joint
+rule of a record, and a `Ref` takes a bound or a default from a value checked before it. Every
+problem raises one `DocumentError` in the style of the parameters, with the full key path:
+``"platform.roll.frequency_hz = 50: must be a finite number in [0.01, 35] [Hz]"``.
 """
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import re
 import textwrap
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, TypeAlias
 
 __all__ = [
+    "Check",
     "CrossCheck",
+    "DocumentError",
+    "Key",
+    "ListOf",
+    "OneOf",
     "Param",
     "ParamValue",
+    "Record",
+    "Ref",
     "Schema",
+    "Spec",
+    "Value",
     "format_value",
     "greater_than",
     "topic_name_problem",
@@ -52,9 +72,58 @@ def _is_number(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _is_finite_number(value: object) -> bool:
+    """A number that is not NaN or ±Inf (an int too large for a float is not finite either)."""
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return False
+
+
 def _fmt_bound(x: float) -> str:
-    """A bound for a message: 10.0 → '10', 0.5 → '0.5'."""
+    """A bound for a message: 10.0 → '10', 0.5 → '0.5'; an int as it is."""
+    if isinstance(x, int) and not isinstance(x, bool):
+        return str(x)
     return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else repr(float(x))
+
+
+def _in_bounds(
+    x: float, lo: float | None, hi: float | None, exclusive_min: bool, exclusive_max: bool
+) -> bool:
+    """True if lo <= x <= hi, either end open when its flag is set; None is no bound."""
+    if lo is not None and (x <= lo if exclusive_min else x < lo):
+        return False
+    return hi is None or (x < hi if exclusive_max else x <= hi)
+
+
+def _range_text(
+    lo: float | None, hi: float | None, exclusive_min: bool, exclusive_max: bool
+) -> str:
+    """'in [-50, 50]', '> 0', 'in (0, 10]', 'in [0, 10)', '<= 5', '< 5' or ''."""
+    if lo is not None and hi is not None:
+        left = "(" if exclusive_min else "["
+        right = ")" if exclusive_max else "]"
+        return f"in {left}{_fmt_bound(lo)}, {_fmt_bound(hi)}{right}"
+    if lo is not None:
+        return f"{'>' if exclusive_min else '>='} {_fmt_bound(lo)}"
+    if hi is not None:
+        return f"{'<' if exclusive_max else '<='} {_fmt_bound(hi)}"
+    return ""
+
+
+def _number_text(kind: type, rng: str, unit: str, nonzero: bool = False) -> str:
+    """'a finite number in [0, 1] [m]', 'an integer >= 1', 'a non-zero finite number ...'."""
+    rng = f" {rng}" if rng else ""
+    unit = f" [{unit}]" if unit else ""
+    if kind is int:
+        return f"{'a non-zero' if nonzero else 'an'} integer{rng}{unit}"
+    return f"a {'non-zero ' if nonzero else ''}finite number{rng}{unit}"
+
+
+def _choices_text(choices: tuple[str, ...]) -> str:
+    return "one of " + ", ".join(repr(c) for c in choices)
 
 
 def format_value(value: object) -> str:
@@ -131,39 +200,25 @@ class Param:
     # --- checking -------------------------------------------------------------------------
 
     def _in_bounds(self, x: float) -> bool:
-        if self.min is not None and (x <= self.min if self.exclusive_min else x < self.min):
-            return False
-        return self.max is None or x <= self.max
+        return _in_bounds(x, self.min, self.max, self.exclusive_min, False)
 
     def _range_text(self) -> str:
         """'in [-50, 50]', '> 0', 'in (0, 10]', '<= 5' or ''."""
-        lo, hi = self.min, self.max
-        if lo is not None and hi is not None:
-            left = "(" if self.exclusive_min else "["
-            return f"in {left}{_fmt_bound(lo)}, {_fmt_bound(hi)}]"
-        if lo is not None:
-            return f"{'>' if self.exclusive_min else '>='} {_fmt_bound(lo)}"
-        if hi is not None:
-            return f"<= {_fmt_bound(hi)}"
-        return ""
+        return _range_text(self.min, self.max, self.exclusive_min, False)
 
     def allowed(self, with_unit: bool = True) -> str:
         """What is allowed, in words: 'a finite number in [-50, 50] [m]'."""
-        unit = f" [{self.unit}]" if self.unit and with_unit else ""
+        unit = self.unit if with_unit else ""
         rng = self._range_text()
-        rng = f" {rng}" if rng else ""
         if self.kind is bool:
             return "true or false"
-        if self.kind is int:
-            return f"an integer{rng}{unit}"
-        if self.kind is float:
-            return f"a finite number{rng}{unit}"
+        if self.kind in (int, float):
+            return _number_text(self.kind, rng, unit)
         if self.kind is str:
-            if self.choices is not None:
-                return "one of " + ", ".join(repr(c) for c in self.choices)
-            return "a string"
+            return "a string" if self.choices is None else _choices_text(self.choices)
         n = f"{self.length} " if self.length is not None else ""
-        each = f", each {self._range_text()}" if rng else ""
+        each = f", each {rng}" if rng else ""
+        unit = f" [{unit}]" if unit else ""
         return f"a list of {n}finite numbers{each}{unit}"
 
     def _ok(self, value: object) -> bool:
@@ -172,14 +227,14 @@ class Param:
         if self.kind is int:
             return isinstance(value, int) and not isinstance(value, bool) and self._in_bounds(value)
         if self.kind is float:
-            return _is_number(value) and math.isfinite(value) and self._in_bounds(value)  # type: ignore[arg-type]
+            return _is_finite_number(value) and self._in_bounds(value)  # type: ignore[arg-type]
         if self.kind is str:
             return isinstance(value, str) and (self.choices is None or value in self.choices)
         if not isinstance(value, tuple | list):
             return False
         if self.length is not None and len(value) != self.length:
             return False
-        return all(_is_number(x) and math.isfinite(x) and self._in_bounds(x) for x in value)
+        return all(_is_finite_number(x) and self._in_bounds(x) for x in value)
 
     def check(self, value: object, node: str = "") -> str | None:
         """None if `value` is allowed, else one message naming the parameter, value and rule.
@@ -417,3 +472,475 @@ def greater_than(larger: str, smaller: str, why: str) -> CrossCheck:
         )
 
     return check
+
+
+# --- documents: nested mappings read from a file ------------------------------------------
+
+
+class DocumentError(ValueError):
+    """A document breaks its schema: one message naming the key path, the value and the rule."""
+
+
+@dataclass(frozen=True)
+class Ref:
+    """A bound or a default taken from a value checked before the one it applies to.
+
+    Attributes:
+        key: A top-level key of the document ("duration_s"), or with `sibling` a key declared
+            earlier in the same record ("period_s").
+        sibling: Read `key` in the same record instead of at the top level.
+        minus: A key declared earlier in the same record whose value is subtracted
+            (``Ref("duration_s", minus="start_s")``: the time left in the run).
+    """
+
+    key: str
+    sibling: bool = False
+    minus: str | None = None
+
+    def resolve(self, record: Mapping[str, Any], top: Mapping[str, Any]) -> Any:
+        """The value, from the record's values so far and the document's top-level values."""
+        value = (record if self.sibling else top)[self.key]
+        if self.minus is not None:
+            value = value - record[self.minus]
+        return value
+
+    def siblings(self) -> tuple[str, ...]:
+        """The keys of the same record this reference reads."""
+        own = (self.key,) if self.sibling else ()
+        return own + ((self.minus,) if self.minus is not None else ())
+
+
+Bound: TypeAlias = float | Ref
+"""A number, or a `Ref` to a number checked before."""
+
+
+@dataclass(frozen=True)
+class _At:
+    """Where a document value sits: its key path and the values checked so far around it."""
+
+    path: str
+    top: dict[str, Any] | None
+    record: Mapping[str, Any]
+    base_dir: Path | None
+
+    @property
+    def where(self) -> str:
+        return self.path or "top level"
+
+    def key(self, name: str, record: Mapping[str, Any], top: dict[str, Any]) -> _At:
+        return _At(f"{self.path}.{name}" if self.path else name, top, record, self.base_dir)
+
+    def item(self, index: int) -> _At:
+        return _At(f"{self.path}[{index}]", self.top, {}, self.base_dir)
+
+
+def _shown(value: object) -> str:
+    """A document value in a message: its repr, with long lists and mappings summarised."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond the interpreter's digit limit
+        return "<an integer too large to print>"
+    if len(text) <= 80:
+        return text
+    if isinstance(value, Mapping):
+        return f"<a mapping of {len(value)} keys>"
+    if isinstance(value, list | tuple):
+        return f"<a list of {len(value)} entries>"
+    return text
+
+
+_VALUE_KINDS: tuple[type, ...] = (bool, int, float, str, Path)
+
+
+@dataclass(frozen=True)
+class Value:
+    """A leaf of a document, checked by the rules of a `Param` and described in its words.
+
+    Attributes:
+        kind: bool, int, float, str, or Path (a non-blank string; a relative path is joined to
+            the base folder given to `Record.validate`). Ints are accepted for floats.
+        unit: Unit of a number, in messages ("s", "deg", "m/s").
+        min: Lower bound of a number: a number or a `Ref`.
+        max: Upper bound of a number: a number or a `Ref`.
+        exclusive_min: Make `min` exclusive.
+        exclusive_max: Make `max` exclusive.
+        choices: Allowed values of a string.
+        nonzero: Refuse 0 (a signed number that must have an effect).
+        non_blank: A string must hold a character other than white space.
+        one_line: A string must not hold a line break.
+        max_length: Longest string, in characters.
+        why: Reason for the rule, shown in brackets after what is allowed.
+        convert: Applied to the value once its record is checked (``math.radians`` for a
+            ``_deg`` key); the record's joint checks see the value before it.
+    """
+
+    kind: type
+    unit: str = ""
+    min: Bound | None = None
+    max: Bound | None = None
+    exclusive_min: bool = False
+    exclusive_max: bool = False
+    choices: tuple[str, ...] | None = None
+    nonzero: bool = False
+    non_blank: bool = False
+    one_line: bool = False
+    max_length: int | None = None
+    why: str = ""
+    convert: Callable[[Any], Any] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in _VALUE_KINDS:
+            raise TypeError(f"unsupported value kind {self.kind!r}; allowed: bool, int, float, "
+                            "str, Path")
+        numeric = self.kind in (int, float)
+        bounds = (self.min, self.max)
+        if not numeric and (any(b is not None for b in bounds) or self.exclusive_min
+                            or self.exclusive_max or self.nonzero or self.unit):
+            raise ValueError("min, max, unit and nonzero only apply to numbers")
+        if (self.exclusive_min and self.min is None) or (self.exclusive_max and self.max is None):
+            raise ValueError("an exclusive bound needs the bound")
+        for bound in bounds:
+            if bound is not None and not isinstance(bound, Ref) and not _is_finite_number(bound):
+                raise ValueError(f"bounds must be finite numbers or Refs, got {bound!r}")
+        lo, hi = bounds
+        if not isinstance(lo, Ref | None) and not isinstance(hi, Ref | None) and lo > hi:
+            raise ValueError(f"min {lo} > max {hi}")
+        text_rules = self.non_blank or self.one_line or self.max_length is not None
+        if self.kind is not str and (self.choices is not None or text_rules):
+            raise ValueError("choices, non_blank, one_line and max_length only apply to strings")
+        if self.choices is not None and (not self.choices or text_rules):
+            raise ValueError("choices need at least one choice and no other string rule")
+
+    def siblings(self) -> tuple[str, ...]:
+        """The keys of the same record the bounds read."""
+        return tuple(k for b in (self.min, self.max) if isinstance(b, Ref) for k in b.siblings())
+
+    def _bounds(self, at: _At) -> tuple[float | None, float | None]:
+        top = at.top if at.top is not None else {}
+        lo, hi = (b.resolve(at.record, top) if isinstance(b, Ref) else b
+                  for b in (self.min, self.max))
+        return lo, hi
+
+    def allowed(self, at: _At) -> str:
+        """What is allowed, in words, with the bounds that apply at `at`."""
+        lo, hi = self._bounds(at)
+        why = f" ({self.why})" if self.why else ""
+        if self.kind in (int, float):
+            rng = _range_text(lo, hi, self.exclusive_min, self.exclusive_max)
+            return _number_text(self.kind, rng, self.unit, self.nonzero) + why
+        if self.kind is bool:
+            return "true or false" + why
+        if self.kind is Path:
+            return "a non-empty path" + why
+        if self.choices is not None:
+            return _choices_text(self.choices) + why
+        words = ("non-empty " if self.non_blank else "") + ("one-line " if self.one_line else "")
+        most = f" of at most {self.max_length} characters" if self.max_length is not None else ""
+        return f"a {words}string{most}{why}"
+
+    def _ok(self, value: object, lo: float | None, hi: float | None) -> bool:
+        if self.kind is bool:
+            return isinstance(value, bool)
+        if self.kind in (int, float):
+            if self.kind is int:
+                if not isinstance(value, int) or isinstance(value, bool):
+                    return False
+            elif not _is_finite_number(value):
+                return False
+            x: float = value  # type: ignore[assignment]
+            return (not self.nonzero or x != 0) and _in_bounds(
+                x, lo, hi, self.exclusive_min, self.exclusive_max
+            )
+        if not isinstance(value, str):
+            return False
+        if self.kind is Path or self.non_blank:
+            return bool(value.strip()) and (self.kind is Path or self._text_ok(value))
+        return self._text_ok(value)
+
+    def _text_ok(self, text: str) -> bool:
+        return (
+            (self.choices is None or text in self.choices)
+            and not (self.one_line and "\n" in text)
+            and (self.max_length is None or len(text) <= self.max_length)
+        )
+
+    def check(self, value: object, at: _At) -> Any:
+        """The value in canonical form (before `convert`); raises DocumentError if refused."""
+        lo, hi = self._bounds(at)
+        if not self._ok(value, lo, hi):
+            raise DocumentError(f"{at.where} = {_shown(value)}: must be {self.allowed(at)}")
+        if self.kind is float:
+            return float(value)  # type: ignore[arg-type]
+        if self.kind is Path:
+            path = Path(value)  # type: ignore[arg-type]
+            if at.base_dir is not None and not path.is_absolute():
+                path = at.base_dir / path
+            return path
+        return value
+
+
+@dataclass(frozen=True)
+class Check:
+    """A joint rule of a record, run where it stands among the record's keys.
+
+    Attributes:
+        test: Gets the record's values checked so far (before `Value.convert`); returns None,
+            or what is allowed. With `key`, the message reads
+            ``"<path>.<key> = <value>: must be <what test returned>"``, else
+            ``"<path>: <what test returned>"``.
+        key: The key the message is about (an earlier key of the record), or "".
+    """
+
+    test: Callable[[Mapping[str, Any]], str | None]
+    key: str = ""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a record: its name, what its value must be, and what absence means.
+
+    Attributes:
+        name: The key.
+        spec: What the value must be: a `Value`, `Record`, `ListOf` or `OneOf`.
+        required: Absence is an error.
+        default: The value when absent, checked like a given one (a `Ref` reads it from a value
+            checked before); None leaves None in the result.
+        nullable: A null value means absent.
+        store_as: Name of the value in the checked result; default `name` (e.g. "phase_rad"
+            for "phase_deg" with ``convert=math.radians``).
+    """
+
+    name: str
+    spec: Spec
+    required: bool = False
+    default: Any = None
+    nullable: bool = False
+    store_as: str = ""
+
+    def __post_init__(self) -> None:
+        if not _NAME_RE.fullmatch(self.name) or "." in self.name:
+            raise ValueError(f"invalid key {self.name!r}")
+        if self.required and self.default is not None:
+            raise ValueError(f"{self.name}: a required key has no default")
+
+
+def _mapping(value: object, at: _At, allowed: str, known: tuple[str, ...]) -> Mapping[str, Any]:
+    """`value` as a mapping with string keys, else DocumentError."""
+    if not isinstance(value, Mapping):
+        raise DocumentError(f"{at.where} = {_shown(value)}: must be {allowed}")
+    for key in value:
+        if not isinstance(key, str):
+            raise DocumentError(
+                f"{at.where}: key {_shown(key)} is not a string; known: {', '.join(known)}"
+            )
+    return value
+
+
+@dataclass(frozen=True)
+class Record:
+    """A mapping with known keys, checked in declaration order.
+
+    Unknown keys are refused first (with the closest known key, or the record's hint for that
+    key); then each entry in turn: a `Key` checks its value (or reports it missing, or takes
+    its default), a `Check` runs on the values so far. The result maps each key (or its
+    `store_as`) to its checked value, after `Value.convert`.
+
+    Attributes:
+        entries: Keys and joint checks, in order.
+        hints: Message for a known mistake, by unknown key (e.g. a unit suffix:
+            ``{"amplitude": "a unit suffix is required: use amplitude_deg"}``).
+    """
+
+    entries: tuple[Key | Check, ...]
+    hints: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hints", MappingProxyType(dict(self.hints)))
+        seen: list[str] = []
+        stored: set[str] = set()
+        for entry in self.entries:
+            if isinstance(entry, Check):
+                if entry.key and entry.key not in seen:
+                    raise ValueError(f"check on {entry.key!r} before that key")
+                continue
+            if entry.name in seen or (entry.store_as or entry.name) in stored:
+                raise ValueError(f"duplicate key {entry.name!r}")
+            needs = entry.spec.siblings() if isinstance(entry.spec, Value) else ()
+            if isinstance(entry.default, Ref):
+                needs += entry.default.siblings()
+            missing = [k for k in needs if k not in seen]
+            if missing:
+                raise ValueError(f"{entry.name}: refers to {missing}, not declared before it")
+            seen.append(entry.name)
+            stored.add(entry.store_as or entry.name)
+        clash = set(self.hints) & set(seen)
+        if clash:
+            raise ValueError(f"hints for known keys {sorted(clash)}")
+
+    def all_keys(self) -> tuple[Key, ...]:
+        """The keys, in order."""
+        return tuple(e for e in self.entries if isinstance(e, Key))
+
+    def names(self) -> tuple[str, ...]:
+        """The key names, in order."""
+        return tuple(k.name for k in self.all_keys())
+
+    def allowed(self, at: _At | None = None) -> str:
+        """What is allowed, in words."""
+        names = self.names()
+        return f"a mapping with keys {', '.join(names)}" if names else "an empty mapping"
+
+    def validate(self, data: object, *, base_dir: Path | None = None) -> dict[str, Any]:
+        """Check a whole document; the checked, converted values.
+
+        Args:
+            data: The document (as loaded from YAML).
+            base_dir: Folder that relative `Path` values are joined to.
+
+        Raises:
+            DocumentError: The first problem, naming its key path (top-level keys bare,
+                nested ones joined with dots, list items as ``key[index]``).
+        """
+        return self.check(data, _At("", None, {}, base_dir))
+
+    def check(self, value: object, at: _At) -> dict[str, Any]:
+        """The checked values of a mapping at `at`."""
+        return self.check_mapping(_mapping(value, at, self.allowed(), self.names()), at)
+
+    def check_mapping(
+        self, m: Mapping[str, Any], at: _At, tag: str | None = None
+    ) -> dict[str, Any]:
+        """Check a mapping already known to have string keys; `tag` is a further known key."""
+        names = self.names()
+        known = ((tag,) if tag is not None else ()) + names
+        for key in m:
+            if key not in known:
+                raise DocumentError(self._unknown(key, at, known))
+        values: dict[str, Any] = {}
+        top = values if at.top is None else at.top
+        for entry in self.entries:
+            if isinstance(entry, Check):
+                problem = entry.test(values)
+                if problem is None:
+                    continue
+                if entry.key:
+                    where = at.key(entry.key, values, top).where
+                    raise DocumentError(f"{where} = {_shown(values[entry.key])}: must be {problem}")
+                raise DocumentError(f"{at.where}: {problem}")
+            sub = at.key(entry.name, values, top)
+            given = m.get(entry.name)
+            if entry.name in m and not (given is None and entry.nullable):
+                values[entry.name] = entry.spec.check(given, sub)
+            elif entry.required:
+                raise DocumentError(f"{sub.where}: missing; must be {entry.spec.allowed(sub)}")
+            elif entry.default is None:
+                values[entry.name] = None
+            else:
+                default = entry.default
+                if isinstance(default, Ref):
+                    default = default.resolve(values, top)
+                values[entry.name] = entry.spec.check(default, sub)
+        out: dict[str, Any] = {}
+        for k in self.all_keys():
+            checked = values[k.name]
+            convert = k.spec.convert if isinstance(k.spec, Value) else None
+            if convert is not None and checked is not None:
+                checked = convert(checked)
+            out[k.store_as or k.name] = checked
+        return out
+
+    def _unknown(self, key: str, at: _At, known: tuple[str, ...]) -> str:
+        where = f"{at.path}.{key}" if at.path else key
+        hint = self.hints.get(key)
+        if hint is not None:
+            hint = f"; {hint}"
+        else:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+        return f"{where}: unknown key{hint}; known: {', '.join(known)}"
+
+
+@dataclass(frozen=True)
+class ListOf:
+    """A list of at most `max_length` (and at least `min_length`) items of one spec.
+
+    Attributes:
+        item: What each item must be.
+        max_length: Most items.
+        min_length: Fewest items.
+        noun: What the items are, in messages ("faults").
+    """
+
+    item: Spec
+    max_length: int
+    min_length: int = 0
+    noun: str = "entries"
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.min_length <= self.max_length:
+            raise ValueError(f"need 0 <= min_length <= max_length, got {self.min_length}, "
+                             f"{self.max_length}")
+
+    def allowed(self, at: _At | None = None) -> str:
+        """What is allowed, in words."""
+        if self.min_length:
+            return f"a list of {self.min_length} to {self.max_length} {self.noun}"
+        return f"a list of at most {self.max_length} {self.noun}"
+
+    def check(self, value: object, at: _At) -> tuple[Any, ...]:
+        """The checked items, as a tuple."""
+        if not isinstance(value, list) or not self.min_length <= len(value) <= self.max_length:
+            raise DocumentError(f"{at.where} = {_shown(value)}: must be {self.allowed()}")
+        out = []
+        for i, item in enumerate(value):
+            checked = self.item.check(item, at.item(i))
+            convert = self.item.convert if isinstance(self.item, Value) else None
+            out.append(convert(checked) if convert is not None else checked)
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """A mapping whose `tag` key (e.g. ``kind``) names the record that checks its other keys.
+
+    The result is the chosen record's result with the tag in front.
+
+    Attributes:
+        variants: Record by tag value, in the order messages list them.
+        tag: The key that selects the record.
+        why: Reason or hint, shown after the allowed tag values.
+    """
+
+    variants: Mapping[str, Record]
+    tag: str = "kind"
+    why: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "variants", MappingProxyType(dict(self.variants)))
+        if not self.variants:
+            raise ValueError("a OneOf needs at least one variant")
+        for name, record in self.variants.items():
+            if self.tag in record.names():
+                raise ValueError(f"variant {name!r} declares the tag key {self.tag!r}")
+
+    def _tag_value(self) -> Value:
+        return Value(str, choices=tuple(self.variants), why=self.why)
+
+    def allowed(self, at: _At | None = None) -> str:
+        """What is allowed, in words."""
+        why = f" ({self.why})" if self.why else ""
+        return f"a mapping with {self.tag} {_choices_text(tuple(self.variants))}{why}"
+
+    def check(self, value: object, at: _At) -> dict[str, Any]:
+        """The checked values of the mapping, tag first."""
+        m = _mapping(value, at, self.allowed(), (self.tag,))
+        tag_at = at.key(self.tag, {}, at.top if at.top is not None else {})
+        tag_value = self._tag_value()
+        if self.tag not in m:
+            raise DocumentError(f"{tag_at.where}: missing; must be {tag_value.allowed(tag_at)}")
+        kind = tag_value.check(m[self.tag], tag_at)
+        return {self.tag: kind, **self.variants[kind].check_mapping(m, at, tag=self.tag)}
+
+
+Spec: TypeAlias = Value | Record | ListOf | OneOf
+"""What a document value must be."""
