@@ -15,14 +15,20 @@ ALGO_PY = $(shell find $(PKG_DIRS) -name '*.py' ! -name '*_node.py' ! -name 'ros
 # The ROS 2 modules: mypy checks them too (pyproject.toml ignores the untyped ROS 2 imports).
 ROS_PY  = $(shell find $(PKG_DIRS) \( -name '*_node.py' -o -name 'ros_*.py' \) | LC_ALL=C sort)
 
-.PHONY: help bootstrap test demo lint bench results clean
+.PHONY: help bootstrap test demo lint bench bench-list bench-results bench-keep results clean
 
 help:
 	@echo "make bootstrap  create/update .venv: ROS 2 Jazzy wheels, boom_msgs, editable packages"
 	@echo "make test       bootstrap, then run the test suite (pytest -q tests)"
 	@echo "make demo       bootstrap, then the paper's test 1 through the node graph (boom_graph compare)"
 	@echo "make lint       ruff, mypy, and the import contracts (lint-imports, docs/ARCHITECTURE.md)"
-	@echo "make bench      tools/bench.py"
+	@echo "make bench      the standard benchmarks one after another (make bench-list); each writes"
+	@echo "                out/bench/<name>.json and prints its figures beside their targets"
+	@echo "make bench-NAME one benchmark, e.g. make bench-graph; ARGS=... passed on (ARGS=--quick:"
+	@echo "                a short run that checks it end to end, no measurement)"
+	@echo "make bench-list the benchmarks, their commands and which are standard (bench/catalog.py)"
+	@echo "make bench-keep copy the full results in out/bench/ to bench/results/, then bench-results"
+	@echo "make bench-results  docs/RESULTS.md from bench/results/*.json"
 	@echo "make results    boom-sim results --out out/results"
 	@echo "make clean      remove .venv and all build and output folders"
 
@@ -36,12 +42,24 @@ demo: bootstrap
 	$(VENV)/bin/boom_graph compare --scenario scenarios/paper_tc1.yaml --out out/demo
 
 lint: bootstrap
-	$(VENV)/bin/ruff check src tests tools
-	$(VENV)/bin/mypy $(ALGO_PY) $(ROS_PY) tests
+	$(VENV)/bin/ruff check src tests tools bench
+	$(VENV)/bin/mypy $(ALGO_PY) $(ROS_PY) tests bench
 	PYTHONPATH=tools $(VENV)/bin/lint-imports --no-cache
 
 bench: bootstrap
-	$(PYTHON) tools/bench.py
+	$(PYTHON) -m bench $(ARGS)
+
+bench-list: bootstrap
+	$(PYTHON) -m bench --list
+
+bench-results: bootstrap
+	$(PYTHON) -m bench.results_md
+
+bench-keep: bootstrap
+	$(PYTHON) -m bench.results_md --keep out/bench $(ARGS)
+
+bench-%: bootstrap
+	$(PYTHON) -m bench $* $(ARGS)
 
 results: bootstrap
 	$(VENV)/bin/boom-sim results --out out/results

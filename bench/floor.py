@@ -1,19 +1,19 @@
-"""What this machine gives any loop, measured beside the graph (issue 3). Not a test: numbers.
+"""What this machine gives any loop, measured beside the graph. Not a test: numbers.
 
-    .venv/bin/python tools/bench_floor.py [--duration-s 10] [--ring-size 5]
+    .venv/bin/python -m bench.floor [--duration-s 10] [--ring-size 5] [--repeats 1] [--quick]
 
-The speed targets of issue 3 are only meaningful against what the machine, DDS and rclpy give
-a loop that does no work. Three floors, each with the metrics of the graph's own benchmark
-(tools/bench_graph.py, which calls these functions in the same run):
+The speed targets of the graph (docs/GRAPH.md) are only meaningful against what the machine,
+DDS and rclpy give a loop that does no work. Three floors, each with the metrics of the
+graph's own benchmark (bench.graph, which calls these functions in the same run); none has a
+target of its own (reported):
 
 - ``sleep_floor``: a loop that only sleeps to each period boundary (``clock_nanosleep`` with an
-  absolute deadline through ctypes, 1 ns timer slack) and reads the clock. Its lateness and
-  missed periods are the kernel's and the virtual machine's, not ROS's: a sleeping loop at
-  normal priority does no better here (a throwaway C loop doing the same gave the same).
-  Busy-waiting was not tried. Real-time priority was (``--sched-fifo 50 --cpus 1``, single
-  20 s runs at 2 kHz, 2026-12-13): 0.19 % and 0.22 % missed periods against 0.19 % and 0.43 %
-  at normal priority, never below 0.1 %: most of what the loop loses here is the virtual
-  machine's (KVM), not another process's (docs/GRAPH.md, seventh session).
+  absolute deadline, bench.machine.sleep_until_ns, 1 ns timer slack) and reads the clock. Its
+  lateness and missed periods are the kernel's and the virtual machine's, not ROS's (a C
+  loop doing the same does no better here; a busy-waiting loop is not measured). Real-time
+  priority (``--sched-fifo 50 --cpus 1``) does not bring it below 0.1 % missed at 2 kHz
+  here: most of what the loop loses is the virtual machine's (KVM), not another process's
+  (docs/GRAPH.md).
 - ``timer_floor``: one rclpy timer with an empty callback on the EventsExecutor, spun as the
   graph is (``spin_once`` in a loop). Lateness as the plant measures it (its due time from
   rcl's schedule); the missed periods are those rcl skipped.
@@ -34,9 +34,6 @@ period late with no period missed (the graph's max lateness above 0.5 ms at 2 kH
 from __future__ import annotations
 
 import argparse
-import ctypes
-import ctypes.util
-import errno
 import json
 import os
 import signal
@@ -45,23 +42,11 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
+from bench import stats
+from bench.machine import ROOT, sleep_until_ns
+from bench.result import Record, parse, parser
 
-CLOCK_MONOTONIC = 1
-TIMER_ABSTIME = 1
 _RING_QOS_DEPTH = 10
-
-
-class _Timespec(ctypes.Structure):
-    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
-
-
-def _stats(late_s: list[float], missed: int) -> dict[str, Any]:
-    late = np.asarray(late_s)
-    return {"lateness_p50_us": float(np.percentile(late, 50) * 1e6),
-            "lateness_p99_us": float(np.percentile(late, 99) * 1e6),
-            "lateness_max_us": float(late.max() * 1e6),
-            "missed": missed, "missed_fraction": missed / (late.size + missed)}
 
 
 def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
@@ -72,9 +57,6 @@ def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
         raise ValueError(f"sleep_floor: period_s {period_s} must be > 0 and duration_s "
                          f"{duration_s} at least 10 periods")
     reduce_timer_slack()
-    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=False)
-    nanosleep = libc.clock_nanosleep
-    ts = _Timespec()
     dt_ns = round(period_s * 1e9)
     t0 = time.monotonic_ns()
     n = round(duration_s / period_s)
@@ -83,18 +65,13 @@ def sleep_floor(period_s: float, duration_s: float) -> dict[str, Any]:
     k = 1
     while k <= n:
         due = t0 + k * dt_ns
-        ts.tv_sec, ts.tv_nsec = divmod(due, 1_000_000_000)
-        rc = nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
-        while rc == errno.EINTR:  # a signal: sleep on to the same deadline
-            rc = nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(ts), None)
-        if rc != 0:
-            raise OSError(rc, f"sleep_floor: clock_nanosleep failed: {os.strerror(rc)}")
+        sleep_until_ns(due)
         behind = max(time.monotonic_ns() - due, 0)
         skipped = behind // dt_ns
         missed += skipped
         k += 1 + skipped
         late.append((behind - skipped * dt_ns) * 1e-9)
-    return _stats(late, missed)
+    return stats.lateness(late, missed)
 
 
 def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str, Any]:
@@ -115,7 +92,7 @@ def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str,
         executor = EventsExecutor(context=context)
         executor.add_node(node)
         late: list[float] = []
-        state = {"prev": None, "missed": 0}
+        state: dict[str, Any] = {"prev": None, "missed": 0}
         n = round(duration_s / period_s)
 
         def tick() -> None:
@@ -135,7 +112,7 @@ def timer_floor(period_s: float, duration_s: float, domain_id: int) -> dict[str,
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
-    out = _stats(late, int(state["missed"] or 0))
+    out: dict[str, Any] = stats.lateness(late, int(state["missed"] or 0))
     out["cpu_fraction"] = cpu
     return out
 
@@ -204,9 +181,9 @@ def ring_floor(size: int, duration_s: float, domain_id: int) -> dict[str, Any]:
     if size < 2:
         raise ValueError(f"ring_floor: size {size} must be >= 2 processes")
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    procs = [subprocess.Popen([sys.executable, __file__, "--ring-member", str(i),
+    procs = [subprocess.Popen([sys.executable, "-m", "bench.floor", "--ring-member", str(i),
                                "--ring-size", str(size), "--duration-s", str(duration_s)],
-                              env=env, stdout=subprocess.PIPE if i == 0 else None)
+                              env=env, cwd=ROOT, stdout=subprocess.PIPE if i == 0 else None)
              for i in range(size)]
     try:
         limit = time.monotonic() + 60.0 + 2.0 * duration_s
@@ -249,17 +226,17 @@ def _set_scheduling(cpus: str, fifo_priority: int) -> None:
         try:
             pin_to_cpus(cpus)
         except ValueError as exc:
-            raise SystemExit(f"bench_floor: --cpus: {exc}") from None
+            raise SystemExit(f"bench.floor: --cpus: {exc}") from None
     if fifo_priority:
         lo, hi = (os.sched_get_priority_min(os.SCHED_FIFO),
                   os.sched_get_priority_max(os.SCHED_FIFO))
         if not lo <= fifo_priority <= hi:
-            raise SystemExit(f"bench_floor: --sched-fifo {fifo_priority}: a SCHED_FIFO "
+            raise SystemExit(f"bench.floor: --sched-fifo {fifo_priority}: a SCHED_FIFO "
                              f"priority is {lo} to {hi}")
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
         except PermissionError:
-            raise SystemExit("bench_floor: --sched-fifo: not permitted here (needs root or "
+            raise SystemExit("bench.floor: --sched-fifo: not permitted here (needs root or "
                              "CAP_SYS_NICE, and an RLIMIT_RTPRIO of at least "
                              f"{fifo_priority})") from None
     if cpus or fifo_priority:
@@ -267,10 +244,13 @@ def _set_scheduling(cpus: str, fifo_priority: int) -> None:
         print(f"floors on CPUs {sorted(os.sched_getaffinity(0))}, {policy}", flush=True)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    """Command line: see the module docstring."""
+    ap = parser("bench.floor", __doc__)
     ap.add_argument("--duration-s", type=float, default=10.0)
     ap.add_argument("--ring-size", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="measurements of each floor, one after another (default 1)")
     ap.add_argument("--domain-id", type=int, default=110,
                     help="ROS domain of the timer and the ring (default 110: below the "
                          "tests' 120 and up)")
@@ -282,21 +262,47 @@ def main() -> None:
                          "PRIO, 1-99 (SCHED_FIFO; needs root or CAP_SYS_NICE; default 0: "
                          "normal priority)")
     ap.add_argument("--ring-member", type=int, default=-1, help=argparse.SUPPRESS)
-    args = ap.parse_args()
-    if args.ring_member < 0:
-        _set_scheduling(args.cpus, args.sched_fifo)
+    args, argv = parse(ap, argv, {"duration_s": 1.0, "repeats": 1})
     if args.ring_member >= 0:
         _ring_member(args.ring_member, args.ring_size, args.duration_s)
-        return
+        return 0
+    if args.repeats < 1 or args.ring_size < 2:
+        ap.error("--repeats must be >= 1 and --ring-size >= 2")
+    _set_scheduling(args.cpus, args.sched_fifo)
+    rec = Record("floor", "bench.floor", argv, args)
+    where = (f" on CPUs {args.cpus}" if args.cpus else "") + (
+        f", SCHED_FIFO {args.sched_fifo}" if args.sched_fifo else "")
+    sizes = sorted({2, args.ring_size})
+    got: dict[str, list[dict[str, Any]]] = {}
+    for rep in range(args.repeats):
+        for hz in (2000, 1000):
+            for kind, m in (("sleep", sleep_floor(1.0 / hz, args.duration_s)),
+                            ("timer", timer_floor(1.0 / hz, args.duration_s, args.domain_id))):
+                got.setdefault(f"{kind}_{hz}", []).append(m)
+                print(f"[{rep + 1}] " + floor_line(f"{kind} {hz} Hz{where}", m), flush=True)
+        for size in sizes:
+            r = ring_floor(size, args.duration_s, args.domain_id)
+            got.setdefault(f"ring_{size}", []).append(r)
+            print(f"[{rep + 1}] ring of {size} processes{where}: {r['laps_per_s']:.0f} laps/s",
+                  flush=True)
+    rec.raw["floors"] = got
     for hz in (2000, 1000):
-        print(floor_line(f"sleep loop, {hz} Hz", sleep_floor(1.0 / hz, args.duration_s)),
-              flush=True)
-        print(floor_line(f"rclpy timer, {hz} Hz",
-                         timer_floor(1.0 / hz, args.duration_s, args.domain_id)), flush=True)
-    for size in sorted({2, args.ring_size}):
-        r = ring_floor(size, args.duration_s, args.domain_id)
-        print(f"ring of {size} processes: {r['laps_per_s']:.0f} laps/s", flush=True)
+        for kind, label in (("sleep", "sleep loop"), ("timer", "bare rclpy timer")):
+            ms = got[f"{kind}_{hz}"]
+            name = f"{label}, {hz // 1000} kHz{where}"
+            rec.add(f"{kind}_{hz}_p99_us", f"{name}: lateness p99", "µs",
+                    [m["lateness_p99_us"] for m in ms])
+            rec.add(f"{kind}_{hz}_max_us", f"{name}: lateness max", "µs",
+                    [m["lateness_max_us"] for m in ms])
+            rec.add(f"{kind}_{hz}_missed_pct", f"{name}: missed", "%",
+                    [100 * m["missed_fraction"] for m in ms])
+        rec.add(f"timer_{hz}_cpu_pct", f"bare rclpy timer, {hz // 1000} kHz{where}: CPU",
+                "% of a core", [100 * m["cpu_fraction"] for m in got[f"timer_{hz}"]])
+    for size in sizes:
+        rec.add(f"ring_{size}_laps_per_s", f"ring of {size} processes{where}", "laps/s",
+                [r["laps_per_s"] for r in got[f"ring_{size}"]])
+    return rec.finish(args.out, args.fail_on_miss)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

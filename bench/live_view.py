@@ -1,82 +1,67 @@
-"""Control-loop timing with and without the rerun live view (issue 4). Not a test: numbers.
+"""Control-loop timing with and without the rerun live view. Not a test: numbers.
 
-    .venv/bin/python tools/bench_rerun.py [--duration-s 30] [--repeats 1] [--sources all]
+    .venv/bin/python -m bench.live_view --view process --control [--repeats 18] \
+        [--duration-s 20] [--graph-cpus 0 --view-cpus 1] [--quick]
 
-The real-time graph (all five nodes in one process on one EventsExecutor, plant on its
-wall-clock timer at the 0.5 ms period, paper test 1 with the ARC), run once without and once
-with the rerun_view node in the same process (added to the same executor; headless, .rrd in a
-temporary folder), alternating, in one run. Prints the plant's tick lateness p50/p99/max and
-missed deadlines (as tools/bench_graph.py), the CPU time the executor thread spent per control
-period (less sensitive to other load on the machine than the lateness), and the view's
-counters (samples offered, dropped, logged), its threads' CPU time and the recording size.
-The harness builds boom_bringup.ros_graph.Graph and adds the extra node to its executor
-(ros_graph.run_in_process has no hook for an extra node). rerun and the view are imported
-before the first graph: importing rerun takes about 3 s, and done between the plant's timer
-start and the first spin it showed as a 150 ms stall in the first run with the view.
-First it measures the one cost the view puts on the control thread directly: CPU per
-publication with and without an extra keep-last-1 reader.
+``--view process`` (result ``live-view``): the real-time graph in this process (all five nodes
+on one EventsExecutor, plant on its wall-clock timer at the 0.5 ms period, paper test 1 with
+the ARC) and the view as its own process (``python -m boom_tools.rerun_view_node`` with
+config/rerun_view.yaml, headless, .rrd in a temporary folder), started before the graph; the
+graph spins only once the view subscribed every publisher it reads. Each repeat runs the graph
+without the view and with it, in an order rotated from repeat to repeat. Per case and repeat:
+the plant's tick lateness p99 and missed deadlines (as bench.graph), the CPU time the executor
+thread spent per control period (less sensitive to other load on the machine than the
+lateness), M_e, and the view process's CPU (/proc), wake-ups, counters (from the line it logs
+when it closes) and .rrd size; first the CPU of one publication of a 2 kHz topic, alone and
+with a reader of it in the view process (``decimated: false``). ``--repeats 0`` gives that
+publication cost only.
 
-    .venv/bin/python tools/bench_rerun.py --view process [--duration-s 30] [--repeats 2]
-
-``--view process``: the view runs as its own process (``python -m boom_tools.rerun_view_node``
-with config/rerun_view.yaml, headless, .rrd in a temporary folder), started before the graph;
-the graph spins only once the view subscribed every publisher it reads. Printed: the same
-timing without/with, the view process's CPU (/proc), its counters (from the line it logs when
-it closes) and the .rrd size, the load average and how busy both cores were (/proc/stat), and
-first the publication cost with the view's reader in another process. ``--repeats 0`` gives
-that publication cost only.
-
-    .venv/bin/python tools/bench_rerun.py --view process --reads both [--repeats N] [--period-s T]
+``--control``: each repeat also runs the graph a second time without the view, an A/A control
+for the noise of the comparison (bench.stats.aa_control): how far the two runs without the view
+differ, the view's run minus the mean of both, and in how many repeats the view's run used
+more executor CPU per period than both runs without it, with the chance of that many with no
+effect at all (one in three a repeat). Target (docs/LIVE_VIEW.md, README.md): the view must
+not slow the control loop: its cost (executor CPU per period, and missed deadlines) within the
+run-to-run spread of the A/A control.
 
 ``--reads``: what the view reads: ``copies`` (its default, ``decimated: true``: the nodes' 50 Hz
 ``<topic>/view`` copies, also of the status and platform topics, in batches of 0.2 s of stamp
-time: 35 messages a second), ``full-rate`` (``decimated:
-false``: the 2 kHz topics themselves and the 100 Hz status and platform, the design before the
-copies) or ``both`` (each repeat
-runs without the view, with it on the copies and with it on the 2 kHz topics, the order
-rotated from repeat to repeat; a last table row gives the medians, then the differences to the
-run without the view of the same repeat).
-
-    .venv/bin/python tools/bench_rerun.py --view process --control [--repeats 9]
-
-``--control``: each repeat also runs the graph a second time without the view, an A/A control
-for the noise of the comparison: printed are how far the two runs without the view differ, and
-in how many repeats the view's run used more executor CPU per period than both runs without it,
-with the chance of that many with no effect at all (one in three per repeat).
-
-    .venv/bin/python tools/bench_rerun.py --view process --control --load 0.05 [--graph-cpus 0 ...]
+time: 35 messages a second), ``full-rate`` (``decimated: false``: the 2 kHz topics themselves
+and the 100 Hz status and platform) or ``both`` (each repeat runs the view on each).
 
 ``--load DUTY`` (with ``--control``): each repeat also runs without the view but with a process
 that spins DUTY of each period of ``--load-hz`` (100 Hz unless given) on the view's CPUs: what
 a load of the view's size there costs the loop whatever it does, against what the view costs.
 ``--load-hz 800`` gives the stand-in a few more wake-ups per second than the 50 Hz view has (the
-view's and the stand-in's wake-ups per second are printed: their threads' voluntary context
-switches, /proc).
-
-    .venv/bin/python tools/bench_rerun.py --view process --control --slow-hz 5 [--rate-hz 5] ...
+view's and the stand-in's wake-ups per second: their threads' voluntary context switches,
+/proc).
 
 ``--slow-hz HZ``: each repeat also runs the view with every /view copy it reads at that rate
 (the nodes' ``view_rate_hz``) and logging at it: what the view costs when it is sent fewer
 messages. With ``--rate-hz`` equal to it, the other view case logs as little but is sent the
 50 Hz copies: the difference is the messages alone.
 
-    .venv/bin/python tools/bench_rerun.py --view process --control --unbatched [--repeats 18]
-
 ``--unbatched``: each repeat also runs the view with every copy sample in a batch of its own
 (the graph's ``boom_ros_toolkit.ros_view.VIEW_BATCH_S`` set to 1 ns for that run): 350 messages a
-second as before the tenth session's batches, against the batched copies' 35, in the same
-runs.
+second, against the batched copies' 35, in the same runs.
+
+``--view inprocess`` (result ``live-view-inprocess``): the rerun_view node in the graph's
+process, added to the same executor (boom_bringup.ros_graph.Graph, whose executor the harness
+adds the node to), alternating without and with it; first the CPU per publication with and
+without one and two extra keep-last-1 readers in the same process. rerun and the view are
+imported before the first graph: importing rerun takes about 3 s, and done between the plant's
+timer start and the first spin it shows as a 150 ms stall in the first run with the view.
+
+``--quick``: one repeat of 2 s runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
-import math
 import os
 import re
 import signal
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -87,38 +72,15 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
+from bench import stats
+from bench.machine import ROOT, machine_busy, proc_cpu_s, proc_wakes
+from bench.result import Record, parse, parser
 from boom_bringup.ros_graph import Graph
 from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.count(60)  # ROS domains 60-79: below the tests' 120-217 (tests/domains.py)
-
-
-def _proc_cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def _proc_wakes(pid: int) -> int:
-    """Voluntary context switches of all threads of process ``pid`` so far (/proc): each is a
-    wait the thread woke from (a message, a timer, a lock)."""
-    total = 0
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        try:
-            for line in (task / "status").read_text().splitlines():
-                if line.startswith("voluntary_ctxt_switches:"):
-                    total += int(line.split()[1])
-        except FileNotFoundError:  # a thread that ended meanwhile
-            continue
-    return total
-
-
-def _machine_busy() -> tuple[float, float]:
-    """(busy, total) jiffies of all CPUs from /proc/stat."""
-    f = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
-    return float(sum(f) - f[3] - f[4]), float(sum(f))
+_dom = itertools.cycle(range(60, 80))  # ROS domains 60-79: below the tests' 120-217
 
 
 def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,
@@ -158,9 +120,11 @@ while True:
 
 
 def _start_load(duty: float, cpus: str, rate_hz: float = 100.0) -> subprocess.Popen[bytes]:
-    """A process that spins ``duty`` of each 1/``rate_hz`` and sleeps the rest (on ``cpus``):
-    the view's CPU use, at its poll rate (100 Hz) or at a little above its wake-up rate (800 Hz),
-    without DDS, rerun or the view."""
+    """A process that spins ``duty`` of each 1/``rate_hz`` and sleeps the rest (on ``cpus``).
+
+    The view's CPU use, at its poll rate (100 Hz) or at a little above its wake-up rate
+    (800 Hz), without DDS, rerun or the view.
+    """
     period_s = 1.0 / rate_hz
     return subprocess.Popen((["taskset", "-c", cpus] if cpus else []) +
                             [sys.executable, "-c", _LOAD_LOOP, str(duty * period_s),
@@ -244,20 +208,20 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
     try:
         if view is not None:
             m["view_match_s"] = _wait_view_matched(graph, view, sources, decimated)
-            vcpu0 = _proc_cpu_s(view.pid)
+            vcpu0 = proc_cpu_s(view.pid)
         other = view.pid if view is not None else load_pid
-        wakes0 = _proc_wakes(other) if other is not None else 0
-        busy0 = _machine_busy()
+        wakes0 = proc_wakes(other) if other is not None else 0
+        busy0 = machine_busy()
         start = time.perf_counter()
         m.update(_spin_to_end(graph, duration_s))
         wall = time.perf_counter() - start
-        busy1 = _machine_busy()
+        busy1 = machine_busy()
         m["machine_busy_pct"] = 100.0 * (busy1[0] - busy0[0]) / max(busy1[1] - busy0[1], 1.0)
         m["load_avg"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
         if other is not None:
-            m["other_wakes_per_s"] = (_proc_wakes(other) - wakes0) / wall
+            m["other_wakes_per_s"] = (proc_wakes(other) - wakes0) / wall
         if view is not None:
-            m["view_cpu_s"] = _proc_cpu_s(view.pid) - vcpu0
+            m["view_cpu_s"] = proc_cpu_s(view.pid) - vcpu0
             m["view_wall_s"] = wall
     finally:
         graph.close()
@@ -280,6 +244,7 @@ def run_process(duration_s: float, with_view: bool, sources: str, rate_hz: float
 
 def run(duration_s: float, with_view: bool, sources: str, rate_hz: float,
         tmp: Path, mode: str = "realtime", decimated: bool = True) -> dict[str, Any]:
+    """One run of the graph here, the view (if any) on its executor (--view inprocess)."""
     graph = Graph(CONFIG, {"controller": {"controller": "arc"},
                            "plant_sim": {"scenario": TC1, "mode": mode,
                                          "duration_s": duration_s}}, next(_dom))
@@ -454,10 +419,44 @@ def _cases(reads: str, control: bool = False, load: bool = False,
             *([(UNBATCHED, True)] if unbatched else [])]
 
 
-def main_process(args: argparse.Namespace) -> None:
+
+SLUGS = {"without": "without", CONTROL: "without_again", LOAD: "load_stand_in",
+         "view reads copies": "view_copies", "view reads full-rate": "view_full_rate",
+         SLOW: "view_copies_slow", UNBATCHED: "view_copies_unbatched"}
+"""Case label to the key its figures are named by."""
+
+
+def _print_run(rep: int, label: str, m: dict[str, Any], args: argparse.Namespace,
+               with_view: bool) -> None:
+    pin = f", CPUs {args.view_cpus}" if args.view_cpus else ""
+    hz = args.slow_hz if label == SLOW else args.rate_hz
+    what = (f"with rerun_view as its own process ({args.sources}, {hz:g} Hz, nice "
+            f"{args.view_nice}{pin}, {label})" if with_view
+            else f"without rerun_view, {100 * args.load:g} % of a core spun at "
+                 f"{args.load_hz:g} Hz{pin} instead" if label == LOAD
+            else "without rerun_view")
+    extra = f"; stand-in wakes {m['other_wakes_per_s']:.0f}/s" if label == LOAD else ""
+    if with_view:
+        v = m["view_counters"]
+        extra = (f"; view process: offered {v.get('offered')}, dropped {v.get('dropped')}, "
+                 f"logged {v.get('logged')}, errors {v.get('errors')}, .rrd "
+                 f"{m['rrd_mb']:.1f} MB, CPU {m['view_cpu_s']:.2f} s "
+                 f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), wakes "
+                 f"{m['other_wakes_per_s']:.0f}/s, exit {m['view_rc']}, subscribed after "
+                 f"{m['view_match_s']:.1f} s")
+    print(f"[{rep}] realtime {1e-3 / args.period_s:g} kHz, graph in this process, {what}: "
+          f"tick lateness p50 {m['tick_lateness_p50_us']:.0f} us, p99 "
+          f"{m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} us; missed "
+          f"deadlines {m['missed_deadlines']} ({100 * m['missed_fraction']:.3f} %); M_e "
+          f"{m['Me_deg']:.4f} deg; executor thread CPU {m['executor_cpu_us_per_period']:.0f} us "
+          f"per period; both cores busy {m['machine_busy_pct']:.0f} %; load average "
+          f"{m['load_avg']}{extra}", flush=True)
+    if with_view and args.verbose:
+        print(f"    view log: {m['view_log']}", flush=True)
+
+
+def main_process(args: argparse.Namespace, rec: Record) -> None:
     """--view process: the graph here, the view as its own process; order rotated per repeat."""
-    if args.mode != "realtime":
-        raise SystemExit("bench_rerun: --view process measures the real-time graph only")
     try:
         # the view on its CPUs, or on those this process had before it was pinned (taskset:
         # a child would otherwise inherit the graph's pinning)
@@ -472,11 +471,14 @@ def main_process(args: argparse.Namespace) -> None:
             print(f"graph (this process) on CPUs {args.graph_cpus}, the view on "
                   f"{args.view_cpus}", flush=True)
     except ValueError as exc:
-        raise SystemExit(f"bench_rerun: {exc}") from None
+        raise SystemExit(f"bench.live_view: {exc}") from None
     alone, remote = publish_cost_remote(view_cpus=args.view_cpus)
     print(f"publication CPU of a 2 kHz topic (best of 3 x 20000): {alone:.2f} us alone, "
           f"{remote:.2f} us with a keep-last-1 reader of it in another process (the view "
           f"process with decimated:=false) (+{remote - alone:.2f})", flush=True)
+    rec.add("publish_alone_us", "publication CPU of a 2 kHz topic, alone", "µs", [alone])
+    rec.add("publish_remote_reader_us", "the same, with a keep-last-1 reader in the view "
+            "process", "µs", [remote])
     if args.repeats < 1:
         return  # --repeats 0: the publication cost only
     cases = _cases(args.reads, args.control, args.load > 0, args.slow_hz > 0, args.unbatched)
@@ -489,7 +491,7 @@ def main_process(args: argparse.Namespace) -> None:
     for label, decimated in cases[1:]:
         if decimated is not None and label not in (SLOW, UNBATCHED):
             print(f"{label}: {_what_it_reads(args.sources, bool(decimated))}", flush=True)
-    rows: dict[tuple[int, str], dict[str, Any]] = {}
+    rows: dict[str, list[dict[str, Any]]] = {label: [] for label, _ in cases}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeats):
             turn = rep % len(cases)  # rotate the order: a drift of the machine hits each case
@@ -507,103 +509,162 @@ def main_process(args: argparse.Namespace) -> None:
                     if load is not None:
                         load.kill()
                         load.wait()
-                rows[(rep + 1, label)] = m
-                pin = f", CPUs {args.view_cpus}" if args.view_cpus else ""
-                hz = args.slow_hz if label == SLOW else args.rate_hz
-                what = (f"with rerun_view as its own process ({args.sources}, "
-                        f"{hz:g} Hz, nice {args.view_nice}{pin}, {label})" if with_view
-                        else f"without rerun_view, {100 * args.load:g} % of a core spun"
-                        f" at {args.load_hz:g} Hz{pin} instead" if label == LOAD
-                        else "without rerun_view")
-                extra = (f"; stand-in wakes {m['other_wakes_per_s']:.0f}/s"
-                         if label == LOAD else "")
-                if with_view:
-                    v = m["view_counters"]
-                    extra = (f"; view process: offered {v.get('offered')}, dropped "
-                             f"{v.get('dropped')}, logged {v.get('logged')}, errors "
-                             f"{v.get('errors')}, .rrd {m['rrd_mb']:.1f} MB, CPU "
-                             f"{m['view_cpu_s']:.2f} s "
-                             f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core), "
-                             f"wakes {m['other_wakes_per_s']:.0f}/s, "
-                             f"exit {m['view_rc']}, subscribed after "
-                             f"{m['view_match_s']:.1f} s")
-                print(f"[{rep + 1}] realtime {1e-3 / args.period_s:g} kHz, graph in this "
-                      f"process, {what}: tick "
-                      f"lateness p50 {m['tick_lateness_p50_us']:.0f} us, p99 "
-                      f"{m['tick_lateness_p99_us']:.0f} us, max {m['tick_lateness_max_us']:.0f} "
-                      f"us; missed deadlines {m['missed_deadlines']} "
-                      f"({100 * m['missed_fraction']:.3f} %); M_e {m['Me_deg']:.4f} deg; "
-                      f"executor thread CPU {m['executor_cpu_us_per_period']:.0f} us per period; "
-                      f"both cores busy {m['machine_busy_pct']:.0f} %; load average "
-                      f"{m['load_avg']}{extra}", flush=True)
-                if with_view and args.verbose:
-                    print(f"    view log: {m['view_log']}", flush=True)
-    labels = [c[0] for c in cases]
+                rows[label].append(m)
+                _print_run(rep + 1, label, m, args, with_view)
+    rec.raw["runs"] = rows
+    _print_table(rows, [label for label, _ in cases], args.repeats)
+    _figures(rec, rows, cases, args.control)
+
+
+def _print_table(rows: dict[str, list[dict[str, Any]]], labels: list[str], repeats: int) -> None:
+    """Per repeat and case: missed deadlines, executor CPU per period, M_e; then the medians.
+
+    The rows bench.analysis.live_view_pool reads back from a saved output.
+    """
+    def cell(ms: list[dict[str, Any]]) -> str:
+        med = stats.median
+        return (f"{med([100 * m['missed_fraction'] for m in ms]):.1f} %, "
+                f"{med([m['executor_cpu_us_per_period'] for m in ms]):.0f} us, "
+                f"{med([m['Me_deg'] for m in ms]):.4f} deg")
+
     print("| run | " + " | ".join(f"{c}: missed, executor CPU per period, M_e" for c in labels)
           + " |")
     print("|---" * (len(labels) + 1) + "|")
-    def cell(ms: list[dict[str, Any]]) -> str:
-        med = statistics.median
-        return (f"{med(100 * m['missed_fraction'] for m in ms):.1f} %, "
-                f"{med(m['executor_cpu_us_per_period'] for m in ms):.0f} us, "
-                f"{med(m['Me_deg'] for m in ms):.4f} deg")
-
-    for rep in range(1, args.repeats + 1):
-        print(f"| {rep} | " + " | ".join(cell([rows[(rep, c)]]) for c in labels) + " |")
-    print("| median | " + " | ".join(
-        cell([rows[(r, c)] for r in range(1, args.repeats + 1)]) for c in labels) + " |")
-    # paired differences against the run without the view of the same repeat
-    for c in labels[1:]:
-        dm = [100 * (rows[(r, c)]["missed_fraction"] - rows[(r, "without")]["missed_fraction"])
-              for r in range(1, args.repeats + 1)]
-        dc = [rows[(r, c)]["executor_cpu_us_per_period"]
-              - rows[(r, "without")]["executor_cpu_us_per_period"]
-              for r in range(1, args.repeats + 1)]
-        print(f"{c} minus without, per repeat: missed "
-              f"{', '.join(f'{x:+.1f}' for x in dm)} points (median {statistics.median(dm):+.1f}), "
-              f"executor CPU {', '.join(f'{x:+.0f}' for x in dc)} us per period "
-              f"(median {statistics.median(dc):+.0f})", flush=True)
-    if args.control:
-        print(_control_summary(rows, labels, args.repeats), flush=True)
+    for rep in range(repeats):
+        print(f"| {rep + 1} | " + " | ".join(cell([rows[c][rep]]) for c in labels) + " |")
+    print("| median | " + " | ".join(cell(rows[c]) for c in labels) + " |", flush=True)
 
 
-def _control_summary(rows: dict[tuple[int, str], dict[str, Any]], labels: list[str],
-                     repeats: int) -> str:
-    """How each view case compares with the A/A spread of the two runs without the view.
+def _figures(rec: Record, rows: dict[str, list[dict[str, Any]]],
+             cases: list[tuple[str, bool | None]], control: bool) -> None:
+    """The figures of --view process from the runs of each case (one per repeat)."""
 
-    Per repeat, a view case counts as slower when its executor CPU per period is above both
-    runs without the view of that repeat. With no effect of the view, the order of the three
-    runs is chance and that happens in one repeat of three; the chance of ``k`` or more of
-    ``n`` is printed (binomial tail, p = 1/3).
-    """
-    lines = []
-    aa = [abs(rows[(r, CONTROL)]["executor_cpu_us_per_period"]
-              - rows[(r, "without")]["executor_cpu_us_per_period"])
-          for r in range(1, repeats + 1)]
-    lines.append(f"A/A control (two runs without the view): |difference| of executor CPU per "
-                 f"period median {statistics.median(aa):.0f} us, max {max(aa):.0f} us")
-    for c in labels:
-        if c in ("without", CONTROL):
-            continue
-        k = sum(rows[(r, c)]["executor_cpu_us_per_period"]
-                > max(rows[(r, "without")]["executor_cpu_us_per_period"],
-                      rows[(r, CONTROL)]["executor_cpu_us_per_period"])
-                for r in range(1, repeats + 1))
-        tail = sum(math.comb(repeats, i) * (1 / 3) ** i * (2 / 3) ** (repeats - i)
-                   for i in range(k, repeats + 1))
-        lines.append(f"{c}: executor CPU above both runs without the view in {k} of {repeats} "
-                     f"repeats (chance of {k} or more with no effect: {tail:.3f})")
-    return "\n".join(lines)
+    def series(label: str, key: str, scale: float = 1.0) -> list[float]:
+        return [scale * m[key] for m in rows[label]]
+
+    for label, decimated in cases:
+        k = SLUGS[label]
+        rec.add(f"{k}_cpu_us", f"{label}: executor CPU per period", "µs",
+                series(label, "executor_cpu_us_per_period"))
+        rec.add(f"{k}_missed_pct", f"{label}: missed deadlines", "%",
+                series(label, "missed_fraction", 100.0))
+        rec.add(f"{k}_p99_us", f"{label}: tick lateness p99", "µs",
+                series(label, "tick_lateness_p99_us"))
+        rec.add(f"{k}_Me_deg", f"{label}: M_e", "deg", series(label, "Me_deg"))
+        if decimated is not None:
+            rec.add(f"{k}_view_cpu_pct", f"{label}: view process CPU", "% of a core",
+                    [100 * m["view_cpu_s"] / m["view_wall_s"] for m in rows[label]])
+            rec.add(f"{k}_view_dropped", f"{label}: samples the view dropped", "samples",
+                    [m["view_counters"].get("dropped", 0) for m in rows[label]])
+    for label, _ in cases[1:]:
+        k = SLUGS[label]
+        rec.add(f"{k}_minus_without_cpu_us", f"{label} minus without, per repeat: executor "
+                "CPU per period", "µs", stats.paired_differences(
+                    series(label, "executor_cpu_us_per_period"),
+                    series("without", "executor_cpu_us_per_period")))
+        rec.add(f"{k}_minus_without_missed_pts", f"{label} minus without, per repeat: missed "
+                "deadlines", "points", stats.paired_differences(
+                    series(label, "missed_fraction", 100.0),
+                    series("without", "missed_fraction", 100.0)))
+    if not control:
+        return
+    for key, unit, scale, what in (("executor_cpu_us_per_period", "µs", 1.0, "cpu_us"),
+                                   ("missed_fraction", "points", 100.0, "missed_pts")):
+        w, a = series("without", key, scale), series(CONTROL, key, scale)
+        name = "executor CPU per period" if what == "cpu_us" else "missed deadlines"
+        rec.add(f"aa_abs_diff_{what}", f"A/A spread (two runs without the view): {name}", unit,
+                [abs(y - x) for x, y in zip(w, a, strict=True)])
+        for label, _ in cases:
+            if label in ("without", CONTROL):
+                continue
+            aa = stats.aa_control(w, a, series(label, key, scale))
+            k = SLUGS[label]
+            rec.add(f"{k}_minus_mean_without_{what}", f"{label} minus the mean of both runs "
+                    f"without: {name}", unit, aa.minus_mean_without)
+            if what == "cpu_us":
+                rec.add(f"{k}_above_both", f"{label}: repeats with executor CPU above both "
+                        f"runs without (of {aa.n})", "repeats", [aa.above_both])
+                rec.add(f"{k}_above_both_chance", f"{label}: chance of that many with no "
+                        "effect (p = 1/3 a repeat)", "", [aa.above_both_chance])
+                print(f"{label}: executor CPU above both runs without the view in "
+                      f"{aa.above_both} of {aa.n} repeats (chance of {aa.above_both} or more "
+                      f"with no effect: {aa.above_both_chance:.3f}); minus the mean of both, "
+                      f"median {stats.median(aa.minus_mean_without):+.1f} us; A/A median "
+                      f"{stats.median(aa.aa_abs_diff):.1f} us", flush=True)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main_inprocess(args: argparse.Namespace, rec: Record) -> None:
+    """--view inprocess: the view on the graph's executor, alternating without and with it."""
+    if args.reads == "both":
+        raise SystemExit("bench.live_view: --reads both needs --view process")
+    # import the view (and rerun, ~3 s) before any graph exists, so that no run pays for it
+    import boom_tools.rerun_adapter
+    import boom_tools.rerun_view_node  # noqa: F401
+
+    c0, c1, c2 = publish_cost()
+    print(f"publication CPU (best of 3 x 20000): {c0:.2f} us alone, {c1:.2f} us with one "
+          f"keep-last-1 raw reader (+{c1 - c0:.2f}), {c2:.2f} us with two (+{c2 - c0:.2f}); "
+          f"the view reads {_what_it_reads(args.sources, READS[args.reads])}", flush=True)
+    rec.add("publish_alone_us", "publication CPU of a 2 kHz topic, alone", "µs", [c0])
+    rec.add("publish_one_reader_us", "the same, one keep-last-1 reader in the process", "µs",
+            [c1])
+    rec.add("publish_two_readers_us", "the same, two readers", "µs", [c2])
+    rows: dict[bool, list[dict[str, Any]]] = {False: [], True: []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeats):
+            for with_view in (False, True):
+                m = run(args.duration_s, with_view, args.sources, args.rate_hz, Path(tmp),
+                        args.mode, READS[args.reads])
+                rows[with_view].append(m)
+                label = (f"with rerun_view ({args.sources}, {args.rate_hz:g} Hz, reads "
+                         f"{args.reads})" if with_view else "without rerun_view")
+                extra = ""
+                if with_view:
+                    v = m["view"]
+                    extra = (f"; view: offered {v['offered']}, dropped {v['dropped']}, logged "
+                             f"{v['logged']}, errors {v['errors']}, .rrd {m['rrd_mb']:.1f} MB, "
+                             f"view threads CPU {m['view_cpu_s']:.2f} s "
+                             f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core)")
+                if args.mode == "lockstep":
+                    print(f"[{rep + 1}] lockstep, one process, {label}: "
+                          f"{m['cycles_per_s']:.0f} periods/s; executor thread CPU "
+                          f"{m['executor_cpu_us_per_period']:.0f} us per period; M_e "
+                          f"{m['Me_deg']:.4f} deg{extra}", flush=True)
+                    continue
+                print(f"[{rep + 1}] realtime 2 kHz, one process, {label}: tick lateness p50 "
+                      f"{m['tick_lateness_p50_us']:.0f} us, p99 {m['tick_lateness_p99_us']:.0f} "
+                      f"us, max {m['tick_lateness_max_us']:.0f} us; missed deadlines "
+                      f"{m['missed_deadlines']} ({100 * m['missed_fraction']:.3f} %); M_e "
+                      f"{m['Me_deg']:.4f} deg; executor thread CPU "
+                      f"{m['executor_cpu_us_per_period']:.0f} us per period{extra}", flush=True)
+    rec.raw["runs"] = {"without": rows[False], "with": rows[True]}
+    cpu = {w: [m["executor_cpu_us_per_period"] for m in rows[w]] for w in rows}
+    mode = "lockstep" if args.mode == "lockstep" else "real time"
+    for w, name in ((False, "without"), (True, "with the view in the process")):
+        rec.add(f"inprocess_{'with' if w else 'without'}_cpu_us",
+                f"{mode}, {name}: executor CPU per period", "µs", cpu[w])
+        if args.mode == "lockstep":
+            rec.add(f"inprocess_{'with' if w else 'without'}_periods_per_s",
+                    f"lockstep, {name}: periods per second", "periods/s",
+                    [m["cycles_per_s"] for m in rows[w]])
+        else:
+            rec.add(f"inprocess_{'with' if w else 'without'}_missed_pct",
+                    f"real time, {name}: missed deadlines", "%",
+                    [100 * m["missed_fraction"] for m in rows[w]])
+    rec.add("inprocess_with_minus_without_cpu_us", "with minus without, per repeat: executor "
+            "CPU per period", "µs", stats.paired_differences(cpu[True], cpu[False]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: see the module docstring."""
+    ap = parser("bench.live_view", __doc__)
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--sources", default="all", choices=("all", "truth", "measured"))
     ap.add_argument("--rate-hz", type=float, default=50.0)
     ap.add_argument("--mode", default="realtime", choices=("realtime", "lockstep"),
-                    help="lockstep: periods per second and CPU per period instead of lateness")
+                    help="--view inprocess: lockstep gives periods per second and CPU per "
+                         "period instead of lateness")
     ap.add_argument("--view", default="inprocess", choices=("inprocess", "process"),
                     help="inprocess: the view on the graph's executor; process: the view as "
                          "its own process (python -m boom_tools.rerun_view_node), realtime only")
@@ -634,8 +695,8 @@ def main() -> None:
                          "it: does the view's cost follow its messages?")
     ap.add_argument("--unbatched", action="store_true",
                     help="--view process: each repeat also runs the view with every copy "
-                         "sample in a batch of its own (350 messages a second, as before the "
-                         "batches) against the batched copies (35)")
+                         "sample in a batch of its own (350 messages a second) against the "
+                         "batched copies (35)")
     ap.add_argument("--verbose", action="store_true", help="--view process: the view's log line")
     ap.add_argument("--period-s", type=float, default=0.0005,
                     help="--view process: control period of the real-time graph (0.0005: "
@@ -643,61 +704,30 @@ def main() -> None:
                          "the valve driver's 2 ms deadline_s every period would trip it)")
     ap.add_argument("--reads", default="copies", choices=(*READS, "both"),
                     help="copies: the view reads the nodes' 50 Hz /view copies (its default); "
-                         "full-rate: the 2 kHz topics (decimated:=false, the design before "
-                         "the copies); both: each repeat runs without, with copies and with "
-                         "full-rate, in an order rotated per repeat (--view process only)")
-    args = ap.parse_args()
+                         "full-rate: the 2 kHz topics (decimated:=false); both: each repeat "
+                         "runs without, with copies and with full-rate, in an order rotated "
+                         "per repeat (--view process only)")
+    args, argv = parse(ap, argv, {"duration_s": 2.0, "repeats": 1})
     if not 0.0 <= args.load < 1.0:
-        raise SystemExit(f"bench_rerun: --load {args.load}: a duty in [0, 1)")
+        ap.error(f"--load {args.load}: a duty in [0, 1)")
     if not 1.0 <= args.load_hz <= 10000.0:
-        raise SystemExit(f"bench_rerun: --load-hz {args.load_hz}: a rate in [1, 10000] Hz")
+        ap.error(f"--load-hz {args.load_hz}: a rate in [1, 10000] Hz")
     if args.slow_hz and not (0.1 <= args.slow_hz <= 50.0 and args.view == "process"):
-        raise SystemExit(f"bench_rerun: --slow-hz {args.slow_hz}: a rate in [0.1, 50] Hz, "
-                         "with --view process")
+        ap.error(f"--slow-hz {args.slow_hz}: a rate in [0.1, 50] Hz, with --view process")
     if args.load and not args.control:
-        raise SystemExit("bench_rerun: --load needs --control (its summary compares the runs)")
+        ap.error("--load needs --control (its summary compares the runs)")
+    if args.view == "process" and args.mode != "realtime":
+        ap.error("--view process measures the real-time graph only")
+    if args.repeats < (0 if args.view == "process" else 1):
+        ap.error("--repeats must be >= 1 (0 with --view process: the publication cost only)")
     if args.view == "process":
-        return main_process(args)
-    if args.reads == "both":
-        raise SystemExit("bench_rerun: --reads both needs --view process")
-    if args.mode == "realtime" and not 20.0 <= args.duration_s <= 60.0:
-        print("bench_rerun: note: the brief's range is 20-60 s", file=sys.stderr)
-    # import the view (and rerun, ~3 s) before any graph exists, so that no run pays for it
-    import boom_tools.rerun_adapter
-    import boom_tools.rerun_view_node  # noqa: F401
-
-    c0, c1, c2 = publish_cost()
-    print(f"publication CPU (best of 3 x 20000): {c0:.2f} us alone, {c1:.2f} us with one "
-          f"keep-last-1 raw reader (+{c1 - c0:.2f}), {c2:.2f} us with two (+{c2 - c0:.2f}); "
-          f"the view reads {_what_it_reads(args.sources, READS[args.reads])}", flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(args.repeats):
-            for with_view in (False, True):
-                m = run(args.duration_s, with_view, args.sources, args.rate_hz, Path(tmp),
-                        args.mode, READS[args.reads])
-                label = (f"with rerun_view ({args.sources}, {args.rate_hz:g} Hz, reads "
-                         f"{args.reads})" if with_view
-                         else "without rerun_view")
-                extra = ""
-                if with_view:
-                    v = m["view"]
-                    extra = (f"; view: offered {v['offered']}, dropped {v['dropped']}, logged "
-                             f"{v['logged']}, errors {v['errors']}, .rrd {m['rrd_mb']:.1f} MB, "
-                             f"view threads CPU {m['view_cpu_s']:.2f} s "
-                             f"({100 * m['view_cpu_s'] / m['view_wall_s']:.1f} % of one core)")
-                if args.mode == "lockstep":
-                    print(f"[{rep + 1}] lockstep, one process, {label}: "
-                          f"{m['cycles_per_s']:.0f} periods/s; executor thread CPU "
-                          f"{m['executor_cpu_us_per_period']:.0f} us per period; M_e "
-                          f"{m['Me_deg']:.4f} deg{extra}", flush=True)
-                    continue
-                print(f"[{rep + 1}] realtime 2 kHz, one process, {label}: tick lateness p50 "
-                      f"{m['tick_lateness_p50_us']:.0f} us, p99 {m['tick_lateness_p99_us']:.0f} "
-                      f"us, max {m['tick_lateness_max_us']:.0f} us; missed deadlines "
-                      f"{m['missed_deadlines']} ({100 * m['missed_fraction']:.3f} %); M_e "
-                      f"{m['Me_deg']:.4f} deg; executor thread CPU "
-                      f"{m['executor_cpu_us_per_period']:.0f} us per period{extra}", flush=True)
+        rec = Record("live-view", "bench.live_view", argv, args)
+        main_process(args, rec)
+    else:
+        rec = Record("live-view-inprocess", "bench.live_view", argv, args)
+        main_inprocess(args, rec)
+    return rec.finish(args.out, args.fail_on_miss)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

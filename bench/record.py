@@ -1,32 +1,37 @@
-"""Benchmark of the recorder: the real-time graph at 2 kHz for 60 s, every reliable topic recorded.
+"""Benchmark of the recorder: every reliable topic of the graph at 2 kHz, recorded.
 
-    .venv/bin/python tools/bench_record.py [--duration-s 60] [--storage mcap] [--compression none]
+    .venv/bin/python -m bench.record [--source load] [--duration-s 60] [--storage mcap] \
+        [--compression none] [--repeats 1] [--quick]
 
-The recorder runs as its own process (``python -m boom_tools.recorder_node`` with
-config/recorder.yaml), started first; the five graph nodes run in this process on one
-EventsExecutor (boom_graph's default), plant_sim in realtime mode. Every ``publish`` of the
-graph's nodes is counted per topic (rclpy's Publisher.publish is wrapped here), the plant starts
-only after the recorder has matched every publisher, and after the run the recorder is given
-time to write what it has queued, then stopped with SIGINT. Printed: published vs recorded per
-topic, the losses DDS reported (recorder's message_lost events), the recorder's CPU use (user +
-system time over the run's wall time, from /proc) and its resident memory (peak VmHWM).
+``--source load`` (the default; result ``record``): the recorder against bench.topic_load,
+each in its own process: the graph's reliable topics with their types and QoS at the true rate
+(2 kHz wall-clock schedule, about 18 200 messages/s), the rate the graph cannot reach in one
+Python process on this machine. The recorder runs as its own process (``python -m
+boom_tools.recorder_node`` with config/recorder.yaml), started first; the generator waits
+until the recorder matched each of its publishers. After the run the recorder is given time to
+write what it has queued, then stopped with SIGINT, and the bag is read back message by message
+(boom_tools.bag_io.read_messages: count and distinct stamps per topic, against the metadata
+count). Target (docs/RECORDING.md): recorded = published on every reliable topic, i.e. no
+message lost (``lost``) and no topic that differs (``topics_differing``). Also given: the losses
+the recorder itself reports (DDS-reported / sequence gaps), the generator's achieved rate and
+lateness, the recorder's CPU use (user + system time, /proc) and resident memory (peak VmHWM),
+the bag's size, how busy both cores were, and (in the result's raw part) the per-topic table
+and a per-second timeline of the seconds with losses or generator lateness > 5 ms.
 
-    .venv/bin/python tools/bench_record.py --source load [--duration-s 60] [--storage ...]
+``--source graph`` (result ``record-graph``): the five graph nodes in this process on one
+EventsExecutor, plant_sim in realtime mode; every ``publish`` of the graph's nodes is counted
+(rclpy's Publisher.publish is wrapped here), and the plant starts only after the recorder has
+matched every publisher. The graph does not reach 2 kHz here, so these figures are reported,
+not measured against the target.
 
-``--source load``: the recorder against tools/topic_load.py, each in its own process: the
-graph's reliable topics with their types and QoS at the true rate (2 kHz wall-clock schedule,
-about 18 200 messages/s), so the recorder is shown at the rate the graph cannot reach in one
-Python process on this machine. Printed as well: the generator's achieved rate and lateness,
-the bag read back message by message (boom_tools.bag_io.read_messages: count and distinct
-stamps per topic, against the metadata count), the losses per topic (DDS-reported / sequence
-gaps), and a per-second timeline of the seconds with losses or generator lateness > 5 ms.
-Exit status 0 when every topic's recorded count equals its published count.
+``--quick``: one 2 s run.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -40,11 +45,10 @@ from typing import Any
 import rclpy.publisher
 import yaml
 
-from boom_bringup.ros_graph import Graph
+from bench.machine import ROOT, load_avg, machine_busy, proc_cpu_s, proc_mem_mb
+from bench.result import Record, parse, parser
 from boom_ros_toolkit.ros_qos import PUBLISH_DEPTH
 from boom_tools.bag_io import GRAPH_TOPICS
-
-ROOT = Path(__file__).resolve().parents[1]
 
 PUBLISHED: Counter[str] = Counter()
 _original_publish = rclpy.publisher.Publisher.publish
@@ -55,30 +59,11 @@ def _counting_publish(self: Any, msg: Any) -> None:
     _original_publish(self, msg)
 
 
-def _proc_cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def _proc_mem_mb(pid: int, key: str) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith(key + ":"):
-            return int(line.split()[1]) / 1024.0
-    return float("nan")
-
-
 def _recorder_cmd(bag: Path, args: argparse.Namespace, *extra: str) -> list[str]:
     return [sys.executable, "-m", "boom_tools.recorder_node", "--ros-args", "--params-file",
             str(ROOT / "config" / "recorder.yaml"), "-p", f"bag:={bag}", "-p",
             f"storage:={args.storage}", "-p", f"compression:={args.compression}",
             *(["-p", f"queue_depth:={args.queue_depth}"] if args.queue_depth else []), *extra]
-
-
-def _machine_busy() -> tuple[float, float]:
-    """(busy, total) jiffies of all CPUs from /proc/stat."""
-    f = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
-    idle = f[3] + f[4]
-    return float(sum(f) - idle), float(sum(f))
 
 
 def _interp(samples: list[tuple[float, float]], t: float) -> float:
@@ -91,8 +76,11 @@ def _interp(samples: list[tuple[float, float]], t: float) -> float:
     return samples[-1][1]
 
 
-def _load_avg() -> str:
-    return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+def _busy_between(busy: list[tuple[float, float, float]], a: float, b: float) -> float:
+    """% of all CPUs busy between times a and b, from (time, busy, total) samples."""
+    w0 = min(busy, key=lambda x: abs(x[0] - a))
+    w1 = min(busy, key=lambda x: abs(x[0] - b))
+    return 100.0 * (w1[1] - w0[1]) / max(w1[2] - w0[2], 1.0)
 
 
 def _count_bag(bag: Path, period_ns: int
@@ -131,19 +119,51 @@ def _missing_by_second(seen: dict[str, set[Any]], published: dict[str, int], per
     return out
 
 
-def run_load(args: argparse.Namespace) -> int:
-    """--source load: recorder and tools/topic_load.py each in its own process (docstring)."""
-    import json
+def _bag_meta(bag: Path) -> tuple[dict[str, int], dict[str, dict[str, int]]]:
+    """Message count per topic from the bag's metadata, and the recorder's loss counters."""
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    in_meta = {t["topic_metadata"]["name"]: t["message_count"]
+               for t in meta["topics_with_message_count"]}
+    custom = meta.get("custom_data") or {}
 
+    def per_topic(key: str) -> dict[str, int]:
+        return {k: int(v or 0) for k, _, v in (x.partition("=") for x in
+                                               custom.get(key, "").split())}
+
+    return in_meta, {"lost": per_topic("boom_tools.lost"),
+                     "dds": per_topic("boom_tools.lost_reported_by_dds"),
+                     "gaps": per_topic("boom_tools.lost_sequence_gaps")}
+
+
+def _totals(topics: dict[str, dict[str, Any]], losses: dict[str, dict[str, int]]
+            ) -> dict[str, int]:
+    """Totals over the graph's topics (the result's figures).
+
+    Published, recorded, lost (published, not in the bag), the topics that differ, and the
+    recorder's own loss counts (all, DDS-reported, sequence gaps).
+    """
+    return {"published": sum(v["published"] for v in topics.values()),
+            "recorded": sum(v["recorded"] for v in topics.values()),
+            "lost": sum(max(v["published"] - v["recorded"], 0) for v in topics.values()),
+            "topics_differing": sum(1 for v in topics.values() if not v["same"]),
+            "lost_reported": sum(losses["lost"].values()), "dds": sum(losses["dds"].values()),
+            "gaps": sum(losses["gaps"].values())}
+
+
+def _bag_mib(bag: Path) -> float:
+    return sum(f.stat().st_size for f in bag.iterdir()) / 2**20
+
+
+def run_load(args: argparse.Namespace, tmp: Path) -> dict[str, Any]:
+    """One --source load run: recorder and bench.topic_load each in its own process."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    tmp = tempfile.TemporaryDirectory()
-    bag = Path(args.bag) if args.bag else Path(tmp.name) / "bench"
+    bag = Path(args.bag) if args.bag else tmp / f"bench-{time.monotonic_ns()}"
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id))
-    load_avg_start = _load_avg()
+    load_avg_start = load_avg()
     # no graph nodes to fetch parameters from
     rec = subprocess.Popen(_recorder_cmd(bag, args, "-p", "parameters_from:=''"), env=env,
                            stderr=subprocess.PIPE, text=True)
@@ -151,7 +171,7 @@ def run_load(args: argparse.Namespace) -> int:
     rclpy.init(context=ctx, domain_id=args.domain_id)
     status: dict[str, str] = {}
     gen: subprocess.Popen[str] | None = None
-    result_file = Path(tmp.name) / "load.json"
+    result_file = tmp / f"load-{time.monotonic_ns()}.json"
     try:
         probe = Node("bench_record_probe", context=ctx, start_parameter_services=False)
 
@@ -168,11 +188,11 @@ def run_load(args: argparse.Namespace) -> int:
             ex.spin_once(timeout_sec=0.1)
         # the generator waits (bounded) until the recorder matched each of its publishers
         gen = subprocess.Popen(
-            [sys.executable, str(ROOT / "tools" / "topic_load.py"), "--duration-s",
+            [sys.executable, "-m", "bench.topic_load", "--duration-s",
              str(args.duration_s), "--rate-hz", str(args.rate_hz), "--domain-id",
              str(args.domain_id), "--wait-subscribers", "1", "--depth", str(args.publisher_depth),
              "--json", str(result_file)],
-            env=env, stderr=subprocess.PIPE, text=True)
+            env=env, cwd=ROOT, stderr=subprocess.PIPE, text=True)
         cpu: list[tuple[float, float]] = []
         busy: list[tuple[float, float, float]] = []
         rss_max = 0.0
@@ -180,14 +200,14 @@ def run_load(args: argparse.Namespace) -> int:
         while gen.poll() is None:
             ex.spin_once(timeout_sec=0.1)
             now = time.monotonic()
-            cpu.append((now, _proc_cpu_s(rec.pid)))
-            busy.append((now, *_machine_busy()))
+            cpu.append((now, proc_cpu_s(rec.pid)))
+            busy.append((now, *machine_busy()))
             if now - last > 1.0:
                 last = now
-                rss_max = max(rss_max, _proc_mem_mb(rec.pid, "VmRSS"))
+                rss_max = max(rss_max, proc_mem_mb(rec.pid, "VmRSS"))
                 if args.verbose:
-                    print(f"published so far (generator) ?, recorder received "
-                          f"{status.get('received')}, lost {status.get('lost')}", flush=True)
+                    print(f"recorder received {status.get('received')}, lost "
+                          f"{status.get('lost')}", flush=True)
         gen_err = gen.stderr.read() if gen.stderr else ""
         if gen.returncode not in (0, 1) or not result_file.exists():
             raise RuntimeError(f"topic_load failed ({gen.returncode}): {gen_err.strip()}")
@@ -200,15 +220,15 @@ def run_load(args: argparse.Namespace) -> int:
         while time.monotonic() - settle < 3.0:
             ex.spin_once(timeout_sec=0.1)
             n = int(status.get("received", "0"))
-            cpu.append((time.monotonic(), _proc_cpu_s(rec.pid)))
-            busy.append((time.monotonic(), *_machine_busy()))
+            cpu.append((time.monotonic(), proc_cpu_s(rec.pid)))
+            busy.append((time.monotonic(), *machine_busy()))
             if n >= total:
                 break
             if n != seen:
                 seen, settle = n, time.monotonic()
         t_done = time.monotonic()
-        hwm = _proc_mem_mb(rec.pid, "VmHWM")
-        load_avg_end = _load_avg()
+        hwm = proc_mem_mb(rec.pid, "VmHWM")
+        load_avg_end = load_avg()
         ex.shutdown()
         probe.destroy_node()
     finally:
@@ -222,124 +242,56 @@ def run_load(args: argparse.Namespace) -> int:
     t_start, t_end = float(res["start_monotonic_s"]), float(res["end_monotonic_s"])
     rec_cpu = _interp(cpu, t_done) - _interp(cpu, t_start)
     rec_cpu_pub = _interp(cpu, t_end) - _interp(cpu, t_start)
-    b0 = min(busy, key=lambda x: abs(x[0] - t_start))
-    b1 = min(busy, key=lambda x: abs(x[0] - t_end))
-    machine = 100.0 * (b1[1] - b0[1]) / max(b1[2] - b0[2], 1.0)
-    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    in_meta = {t["topic_metadata"]["name"]: t["message_count"]
-               for t in meta["topics_with_message_count"]}
-    custom = meta.get("custom_data") or {}
-
-    def _per_topic(key: str) -> dict[str, int]:
-        return {k: int(v or 0) for k, _, v in (x.partition("=") for x in
-                                               custom.get(key, "").split())}
-
-    lost, dds, gaps = (_per_topic("boom_tools.lost"),
-                       _per_topic("boom_tools.lost_reported_by_dds"),
-                       _per_topic("boom_tools.lost_sequence_gaps"))
+    in_meta, losses = _bag_meta(bag)
     published: dict[str, int] = res["published"]
     period_ns = round(1e9 / args.rate_hz)
     t_read = time.monotonic()
     counts, distinct, odd, seen_stamps = _count_bag(bag, period_ns)
     t_read = time.monotonic() - t_read
-    dds_lines = sum(1 for line in err.splitlines() if "DDS reports" in line)
-    print(f"--source load: tools/topic_load.py (own process) -> recorder (own process), "
-          f"{args.duration_s:g} s at {args.rate_hz:g} Hz, {args.storage}, compression "
-          f"{args.compression}, queue_depth {args.queue_depth or 'config'}, domain "
-          f"{args.domain_id}; load average {load_avg_start} at the start, {load_avg_end} at "
-          f"the end")
-    print(f"generator: {res['periods']} periods in {res['wall_s']:.2f} s = "
-          f"{res['achieved_periods_per_s']:.1f} periods/s (1 s windows "
-          f"{res['min_periods_in_1s_window']}-{res['max_periods_in_1s_window']}); lateness of "
-          f"the period start p50 {res['lateness_p50_us']:.0f} us, p99 "
-          f"{res['lateness_p99_us']:.0f} us, max {res['lateness_max_us']:.0f} us (at "
-          f"{res['lateness_max_at_s']:.2f} s); {res['periods_late_over_1_period']} periods more "
-          f"than one period late ({res['periods_late_over_1_period_first_1s']} in the first "
-          f"second; longest "
-          f"catch-up burst {res['longest_catch_up_burst_periods']} periods); "
-          f"{total / res['wall_s']:.0f} messages/s; CPU {res['cpu_s']:.1f} s "
-          f"({100 * res['cpu_s'] / res['wall_s']:.0f} % of a core); all acknowledged "
-          f"{res['all_acked']} ({res['ack_wait_s']:.2f} s after the last period)")
-    print(f"lost per topic = max(reported by DDS, publication sequence gaps); in total DDS "
-          f"reported {sum(dds.values())} ({dds_lines} warning lines in the recorder's log), "
-          f"the sequence gaps show {sum(gaps.values())}")
-    print("| topic | published | recorded (bag read back) | distinct stamps | metadata count "
-          "| lost (DDS / gaps) |")
-    print("|---|---|---|---|---|---|")
-    ok = True
+    topics = {}
     for t in GRAPH_TOPICS:
         p = int(published.get(t, 0))
-        same = p == counts[t] == in_meta.get(t, 0) and distinct[t] == p and not odd[t]
-        ok = ok and same
-        print(f"| {t} | {p} | {counts[t]} | {distinct[t]} | {in_meta.get(t, 0)} | "
-              f"{lost.get(t, 0)} ({dds.get(t, 0)} / {gaps.get(t, 0)}) |"
-              f"{'' if same else '  <-- differs'}")
-    print(f"| total | {total} | {sum(counts.values())} | {sum(distinct.values())} | "
-          f"{sum(in_meta.values())} | {sum(lost.values())} ({sum(dds.values())} / "
-          f"{sum(gaps.values())}) |")
-    print(f"recorder: CPU {rec_cpu_pub:.1f} s over the {res['wall_s']:.1f} s of publishing = "
-          f"{100 * rec_cpu_pub / res['wall_s']:.0f} % of a core ({rec_cpu:.1f} s until it had "
-          f"written everything, {t_done - t_end:.1f} s later); "
-          f"{1e6 * rec_cpu / max(total, 1):.1f} us per message; RSS peak {hwm:.0f} MB "
-          f"(sampled max {rss_max:.0f} MB); bag "
-          f"{sum(f.stat().st_size for f in bag.iterdir()) / 2**20:.1f} MiB; both cores busy "
-          f"{machine:.0f} % on average while publishing (/proc/stat, all processes)")
-    print(f"(bag read back in {t_read:.1f} s with boom_tools.bag_io.read_messages)")
+        topics[t] = {"published": p, "recorded": counts[t], "distinct": distinct[t],
+                     "metadata": in_meta.get(t, 0), "off_grid": odd[t],
+                     "lost_reported": losses["lost"].get(t, 0),
+                     "dds": losses["dds"].get(t, 0), "gaps": losses["gaps"].get(t, 0),
+                     "same": p == counts[t] == in_meta.get(t, 0) and distinct[t] == p
+                     and not odd[t]}
     missing = _missing_by_second(seen_stamps, published, int(res["periods"]), period_ns)
-    late_s = res["max_lateness_us_by_second"]
-    started = res["periods_started_by_wall_second"]
-    print("timeline, one line per second of the schedule: generator periods started (wall "
-          "second) | its max lateness | recorder CPU % | both cores busy % | stamps of the "
-          "2 kHz topics missing in the bag")
-    for sec in range(len(late_s)):
+    timeline = []
+    for sec, late_us in enumerate(res["max_lateness_us_by_second"]):
         a, b = t_start + sec, t_start + sec + 1
-        rc = 100 * (_interp(cpu, b) - _interp(cpu, a))
-        w0 = min(busy, key=lambda x: abs(x[0] - a))
-        w1 = min(busy, key=lambda x: abs(x[0] - b))
-        mb = 100 * (w1[1] - w0[1]) / max(w1[2] - w0[2], 1.0)
-        if args.verbose or missing[sec] or late_s[sec] > 5000:
-            print(f"  {sec:3d} s: {started[sec] if sec < len(started) else '-':>5} periods | "
-                  f"{late_s[sec]:9.0f} us | {rc:4.0f} % | {mb:4.0f} % | {missing[sec]}")
-    print("  (seconds not listed: no stamp missing, lateness <= 5 ms)")
-    if args.verbose:
-        print(gen_err)
-        print(err)
-    print(err.strip().splitlines()[-1] if err.strip() else "(recorder printed nothing)")
-    tmp.cleanup()
-    return 0 if ok else 1
+        started = res["periods_started_by_wall_second"]
+        row = {"second": sec, "periods_started": started[sec] if sec < len(started) else None,
+               "generator_max_lateness_us": late_us,
+               "recorder_cpu_pct": 100 * (_interp(cpu, b) - _interp(cpu, a)),
+               "cores_busy_pct": _busy_between(busy, a, b), "missing_stamps": missing[sec]}
+        if args.verbose or missing[sec] or late_us > 5000:
+            timeline.append(row)
+    return {"topics": topics, "generator": {k: v for k, v in res.items() if k not in (
+                "max_lateness_us_by_second", "periods_started_by_wall_second")},
+            **_totals(topics, losses),
+            "dds_warning_lines": sum(1 for line in err.splitlines() if "DDS reports" in line),
+            "recorder_cpu_s": rec_cpu_pub, "recorder_cpu_s_until_written": rec_cpu,
+            "written_after_s": t_done - t_end, "wall_s": float(res["wall_s"]),
+            "us_per_message": 1e6 * rec_cpu / max(total, 1), "rss_peak_mb": hwm,
+            "rss_sampled_max_mb": rss_max, "bag_mib": _bag_mib(bag),
+            "cores_busy_pct": _busy_between(busy, t_start, t_end), "bag_read_s": t_read,
+            "load_avg": [load_avg_start, load_avg_end], "timeline": timeline,
+            "recorder_last_line": err.strip().splitlines()[-1] if err.strip() else "",
+            "generator_log": gen_err if args.verbose else ""}
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--source", default="graph", choices=("graph", "load"),
-                    help="graph: the five nodes in this process; load: tools/topic_load.py in "
-                         "its own process at the true rate")
-    ap.add_argument("--duration-s", type=float, default=60.0)
-    ap.add_argument("--rate-hz", type=float, default=2000.0, help="--source load only")
-    ap.add_argument("--publisher-depth", type=int, default=PUBLISH_DEPTH,
-                    help=f"--source load only: the generator's publisher history depth "
-                         f"(default {PUBLISH_DEPTH}, the graph's nodes')")
-    ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"))
-    ap.add_argument("--compression", default="none")
-    ap.add_argument("--domain-id", type=int, default=151)
-    ap.add_argument("--queue-depth", type=int, default=None,
-                    help="recorder queue_depth (default: config/recorder.yaml)")
-    ap.add_argument("--bag", default=None, help="bag folder (default: a temporary one)")
-    ap.add_argument("--verbose", action="store_true",
-                    help="progress every second and the recorder's whole log")
-    args = ap.parse_args()
-    if args.source == "load":
-        return run_load(args)
+def run_graph(args: argparse.Namespace, tmp: Path) -> dict[str, Any]:
+    """One --source graph run: the five nodes here, the recorder as its own process."""
+    from diagnostic_msgs.msg import DiagnosticArray
 
-    tmp = tempfile.TemporaryDirectory()
-    bag = Path(args.bag) if args.bag else Path(tmp.name) / "bench"
+    from boom_bringup.ros_graph import Graph
+
+    bag = Path(args.bag) if args.bag else tmp / f"bench-{time.monotonic_ns()}"
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id))
-    rec = subprocess.Popen(
-        [sys.executable, "-m", "boom_tools.recorder_node", "--ros-args", "--params-file",
-         str(ROOT / "config" / "recorder.yaml"), "-p", f"bag:={bag}", "-p",
-         f"storage:={args.storage}", "-p", f"compression:={args.compression}",
-         *(["-p", f"queue_depth:={args.queue_depth}"] if args.queue_depth else [])],
-        env=env, stderr=subprocess.PIPE, text=True)
+    rec = subprocess.Popen(_recorder_cmd(bag, args), env=env, stderr=subprocess.PIPE, text=True)
+    PUBLISHED.clear()
     rclpy.publisher.Publisher.publish = _counting_publish  # type: ignore[method-assign]
     graph = Graph(ROOT / "config", {
         "plant_sim": {"scenario": str(ROOT / "scenarios" / "paper_tc1.yaml"),
@@ -347,8 +299,6 @@ def main() -> int:
         domain_id=args.domain_id)
     status: dict[str, str] = {}
     try:
-        from diagnostic_msgs.msg import DiagnosticArray
-
         probe = graph.nodes["plant_sim"]
 
         def on_status(msg: Any) -> None:
@@ -365,7 +315,7 @@ def main() -> int:
             if time.monotonic() > deadline or rec.poll() is not None:
                 raise RuntimeError("the recorder did not match every publisher within 60 s")
             time.sleep(0.05)
-        cpu0, t0 = _proc_cpu_s(rec.pid), time.monotonic()
+        cpu0, t0 = proc_cpu_s(rec.pid), time.monotonic()
         rss_max = 0.0
         last = t0
         plant = graph.plant
@@ -373,14 +323,14 @@ def main() -> int:
             graph.executor.spin_once(timeout_sec=0.1)
             if time.monotonic() - last > 1.0:
                 last = time.monotonic()
-                rss_max = max(rss_max, _proc_mem_mb(rec.pid, "VmRSS"))
+                rss_max = max(rss_max, proc_mem_mb(rec.pid, "VmRSS"))
                 if args.verbose:
                     print(f"t = {last - t0:6.1f} s: published {sum(PUBLISHED.values())}, "
                           f"recorder: received {status.get('received')}, lost "
-                          f"{status.get('lost')}, CPU {_proc_cpu_s(rec.pid) - cpu0:.1f} s",
+                          f"{status.get('lost')}, CPU {proc_cpu_s(rec.pid) - cpu0:.1f} s",
                           flush=True)
         wall = time.monotonic() - t0
-        cpu = _proc_cpu_s(rec.pid) - cpu0
+        cpu = proc_cpu_s(rec.pid) - cpu0
         total = sum(PUBLISHED[t] for t in GRAPH_TOPICS)
         # let the recorder write its queue; stop when its count reaches what was published or
         # stays put for 3 s
@@ -393,44 +343,111 @@ def main() -> int:
                 break
             if n != seen:
                 seen, settle = n, time.monotonic()
-        hwm = _proc_mem_mb(rec.pid, "VmHWM")
+        hwm = proc_mem_mb(rec.pid, "VmHWM")
         metrics = plant.metrics()
     finally:
         graph.close()
+        rclpy.publisher.Publisher.publish = _original_publish  # type: ignore[method-assign]
         if rec.poll() is None:
             rec.send_signal(signal.SIGINT)
         _, err = rec.communicate(timeout=60)
-    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    recorded = {t["topic_metadata"]["name"]: t["message_count"]
-                for t in meta["topics_with_message_count"]}
-    lost_txt = (meta.get("custom_data") or {}).get("boom_tools.lost", "")
-    lost = {k: int(v) for k, _, v in (x.partition("=") for x in lost_txt.split())}
-    custom = meta.get("custom_data") or {}
+    recorded, losses = _bag_meta(bag)
+    topics = {t: {"published": PUBLISHED[t], "recorded": recorded.get(t, 0),
+                  "lost_reported": losses["lost"].get(t, 0),
+                  "same": PUBLISHED[t] == recorded.get(t, 0)} for t in GRAPH_TOPICS}
+    return {"topics": topics, **_totals(topics, losses), "periods": metrics["periods"],
+            "missed_fraction": metrics.get("missed_fraction", 0.0), "recorder_cpu_s": cpu,
+            "wall_s": wall, "rss_peak_mb": hwm, "rss_sampled_max_mb": rss_max,
+            "bag_mib": _bag_mib(bag),
+            "recorder_last_line": err.strip().splitlines()[-1] if err.strip() else ""}
 
-    def _total(key: str) -> int:
-        return sum(int(x.partition("=")[2] or 0) for x in custom.get(key, "").split())
 
-    dds, gaps = _total("boom_tools.lost_reported_by_dds"), _total("boom_tools.lost_sequence_gaps")
-    print(f"real time {args.duration_s:g} s at 2 kHz, {args.storage}, compression "
-          f"{args.compression}: periods {metrics['periods']}, missed deadlines "
-          f"{metrics.get('missed_deadlines', 0)} ({100 * metrics.get('missed_fraction', 0):.2f} %)")
-    print(f"lost per topic = max(reported by DDS, publication sequence gaps); in total DDS "
-          f"reported {dds}, the sequence gaps show {gaps}")
-    print("| topic | published | recorded | lost |")
+def _print_run(i: int, r: dict[str, Any], source: str) -> None:
+    print(f"[{i}] lost per topic = max(reported by DDS, publication sequence gaps); in total DDS "
+          f"reported {r['dds']}, the sequence gaps show {r['gaps']}")
+    print("| topic | published | recorded | lost (recorder) |")
     print("|---|---|---|---|")
-    for t in GRAPH_TOPICS:
-        mark = "" if PUBLISHED[t] == recorded.get(t, 0) else "  <-- differs"
-        print(f"| {t} | {PUBLISHED[t]} | {recorded.get(t, 0)} | {lost.get(t, 0)} |{mark}")
-    print(f"| total | {sum(PUBLISHED[t] for t in GRAPH_TOPICS)} | {sum(recorded.values())} "
-          f"| {sum(lost.values())} |")
-    print(f"recorder: CPU {cpu:.1f} s over {wall:.1f} s = {100 * cpu / wall:.0f} % of a core; "
-          f"RSS peak {hwm:.0f} MB (sampled max {rss_max:.0f} MB); bag "
-          f"{sum(f.stat().st_size for f in bag.iterdir()) / 2**20:.1f} MiB")
-    if args.verbose:
-        print(err)
-    print(err.strip().splitlines()[-1] if err.strip() else "(recorder printed nothing)")
-    tmp.cleanup()
-    return 0 if all(PUBLISHED[t] == recorded.get(t, 0) for t in GRAPH_TOPICS) else 1
+    for t, v in r["topics"].items():
+        print(f"| {t} | {v['published']} | {v['recorded']} | {v['lost_reported']} |"
+              f"{'' if v['same'] else '  <-- differs'}")
+    print(f"| total | {r['published']} | {r['recorded']} | {r['lost_reported']} |")
+    if source == "load":
+        g = r["generator"]
+        print(f"[{i}] generator: {g['periods']} periods in {g['wall_s']:.2f} s = "
+              f"{g['achieved_periods_per_s']:.1f} periods/s; lateness p99 "
+              f"{g['lateness_p99_us']:.0f} us, max {g['lateness_max_us']:.0f} us; "
+              f"{g['periods_late_over_1_period']} periods more than one period late; load "
+              f"average {r['load_avg'][0]} at the start, {r['load_avg'][1]} at the end")
+        for row in r["timeline"]:
+            print(f"  {row['second']:3d} s: {row['periods_started']} periods | "
+                  f"{row['generator_max_lateness_us']:9.0f} us | {row['recorder_cpu_pct']:4.0f} "
+                  f"% | {row['cores_busy_pct']:4.0f} % | {row['missing_stamps']} missing")
+    print(f"[{i}] recorder: CPU {r['recorder_cpu_s']:.1f} s over {r['wall_s']:.1f} s; RSS peak "
+          f"{r['rss_peak_mb']:.0f} MB; bag {r['bag_mib']:.1f} MiB; "
+          f"{r['recorder_last_line'] or '(recorder printed nothing)'}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: see the module docstring."""
+    ap = parser("bench.record", __doc__)
+    ap.add_argument("--source", default="load", choices=("load", "graph"),
+                    help="load: bench.topic_load in its own process at the true rate (default); "
+                         "graph: the five nodes in this process")
+    ap.add_argument("--duration-s", type=float, default=60.0)
+    ap.add_argument("--repeats", type=int, default=1, help="runs, one after another")
+    ap.add_argument("--rate-hz", type=float, default=2000.0, help="--source load only")
+    ap.add_argument("--publisher-depth", type=int, default=PUBLISH_DEPTH,
+                    help=f"--source load only: the generator's publisher history depth "
+                         f"(default {PUBLISH_DEPTH}, the graph's nodes')")
+    ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"))
+    ap.add_argument("--compression", default="none")
+    ap.add_argument("--domain-id", type=int, default=50,
+                    help="ROS domain (default 50: below the tests' 120 and up)")
+    ap.add_argument("--queue-depth", type=int, default=None,
+                    help="recorder queue_depth (default: config/recorder.yaml)")
+    ap.add_argument("--bag", default=None,
+                    help="bag folder (default: a temporary one; one run only)")
+    ap.add_argument("--verbose", action="store_true",
+                    help="progress every second, every second of the timeline, the logs")
+    args, argv = parse(ap, argv, {"duration_s": 2.0, "repeats": 1})
+    if args.repeats < 1 or not args.duration_s > 0 or (args.bag and args.repeats > 1):
+        ap.error("--repeats >= 1 (1 with --bag), --duration-s > 0")
+    load = args.source == "load"
+    rec = Record("record" if load else "record-graph", "bench.record", argv, args)
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.repeats):
+            r = (run_load if load else run_graph)(args, Path(tmp))
+            _print_run(i + 1, r, args.source)
+            runs.append(r)
+    rec.raw["runs"] = runs
+    rate = f"{args.rate_hz:g} Hz" if load else "the real-time graph"
+    what = f"{args.duration_s:g} s at {rate}, {args.storage}, compression {args.compression}"
+    rec.add("lost", f"{what}: published but not in the bag", "messages",
+            [r["lost"] for r in runs])
+    rec.add("topics_differing", "topics whose recorded count differs from the published",
+            "topics", [r["topics_differing"] for r in runs])
+    rec.add("lost_reported", "lost, as the recorder counts it (DDS-reported or sequence gaps)",
+            "messages", [r["lost_reported"] for r in runs])
+    rec.add("published", "published", "messages", [r["published"] for r in runs])
+    if load:
+        rec.add("generator_rate", "generator: achieved rate", "periods/s",
+                [r["generator"]["achieved_periods_per_s"] for r in runs])
+        rec.add("generator_lateness_p99_us", "generator: lateness of the period start, p99",
+                "µs", [r["generator"]["lateness_p99_us"] for r in runs])
+        rec.add("us_per_message", "recorder: CPU per message", "µs",
+                [r["us_per_message"] for r in runs])
+        rec.add("cores_busy_pct", "both cores busy while publishing (all processes)", "%",
+                [r["cores_busy_pct"] for r in runs])
+    else:
+        rec.add("missed_pct", "graph: missed deadlines", "%",
+                [100 * r["missed_fraction"] for r in runs])
+    rec.add("recorder_cpu_pct", "recorder: CPU while publishing", "% of a core",
+            [100 * r["recorder_cpu_s"] / r["wall_s"] for r in runs])
+    rec.add("rss_peak_mb", "recorder: resident memory, peak", "MB",
+            [r["rss_peak_mb"] for r in runs])
+    rec.add("bag_mib", "bag size", "MiB", [r["bag_mib"] for r in runs])
+    return rec.finish(args.out, args.fail_on_miss)
 
 
 if __name__ == "__main__":

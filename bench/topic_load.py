@@ -1,28 +1,32 @@
 """Load generator: the graph's reliable topics at their real rates, from a process of their own.
 
-    .venv/bin/python tools/topic_load.py [--duration-s 60] [--rate-hz 2000] [--domain-id 150]
+    .venv/bin/python -m bench.topic_load [--duration-s 60] [--rate-hz 2000] [--domain-id 50]
         [--wait-subscribers 1] [--json result.json]
+
+The load generator of the recorder benchmark (bench.record --source load), not a benchmark
+itself.
 
 Publishes what the five graph nodes publish, with their message types and publisher QoS
 (boom_ros_toolkit.ros_qos.PUBLISH_QOS: reliable, keep last 200, volatile; ``--depth`` to try
 another; topics as boom_tools.bag_io.GRAPH_TOPICS), on a wall-clock schedule: period k starts
-at the absolute deadline t0 + k / rate_hz (CLOCK_MONOTONIC, ``clock_nanosleep`` with
-TIMER_ABSTIME, timer slack 1 ns). Per period: /clock, /boom/height/left, /boom/height/right,
-/boom/cylinder/state, /sim/truth, /boom/roll, /boom/cylinder/setpoint, /boom/valve/command,
-/boom/valve/applied; every 20th period /boom/controller/status and /platform/motion; every
-2000th period one /diagnostics report from each of four publishers (roll_estimator, setpoint,
-controller, valve_driver, as in the graph). Every stamp is k / rate_hz (simulated time, as
-plant_sim's), so a recording can be checked message by message.
+at the absolute deadline t0 + k / rate_hz (bench.machine.sleep_until_ns: CLOCK_MONOTONIC,
+``clock_nanosleep`` with TIMER_ABSTIME; timer slack 1 ns). Per period: /clock,
+/boom/height/left, /boom/height/right, /boom/cylinder/state, /sim/truth, /boom/roll,
+/boom/cylinder/setpoint, /boom/valve/command, /boom/valve/applied; every 20th period
+/boom/controller/status and /platform/motion; every 2000th period one /diagnostics report from
+each of four publishers (roll_estimator, setpoint, controller, valve_driver, as in the graph).
+Every stamp is k / rate_hz (simulated time, as plant_sim's), so a recording can be checked
+message by message.
 
 A period that starts late is not skipped: the schedule keeps its absolute deadlines and the
 periods that fell behind are sent back to back (a catch-up burst). Reported honestly: the
-lateness of each period's start (p50/p99/max), how many periods started more than one period
-late, the longest burst, the achieved rate (periods over the wall time from the first deadline
-to the end of the last period) and the lowest rate in any 1 s window. Every publish is counted
-per topic. Before the first period it waits (bounded) until every publisher has at least
-``--wait-subscribers`` matched subscriptions; after the last one it waits until every
-subscription acknowledged every sample (``Publisher.wait_for_all_acked``), so nothing is still in
-flight when the process exits.
+lateness of each period's start (p50/p99/max, bench.stats.percentile), how many periods
+started more than one period late, the longest burst, the achieved rate (periods over the wall
+time from the first deadline to the end of the last period) and the lowest rate in any 1 s
+window. Every publish is counted per topic. Before the first period it waits (bounded) until
+every publisher has at least ``--wait-subscribers`` matched subscriptions; after the last one
+it waits until every subscription acknowledged every sample (``Publisher.wait_for_all_acked``),
+so nothing is still in flight when the process exits.
 
 Importable: ``TopicLoad(context, rate_hz)`` builds the node; ``run(duration_s)`` returns the
 counts and timing (a dict, as written by ``--json``).
@@ -31,8 +35,6 @@ counts and timing (a dict, as written by ``--json``).
 from __future__ import annotations
 
 import argparse
-import ctypes
-import ctypes.util
 import json
 import math
 import os
@@ -52,6 +54,8 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
+from bench import stats
+from bench.machine import sleep_until_ns
 from boom_msgs.msg import (
     ControllerStatus,
     CylinderSetpoint,
@@ -64,7 +68,7 @@ from boom_msgs.msg import (
 from boom_ros_toolkit.ros_params import diagnostics_message, reduce_timer_slack
 from boom_ros_toolkit.ros_qos import PUBLISH_DEPTH, PUBLISH_QOS
 
-__all__ = ["EVERY_PERIOD", "QOS", "SLOW", "TopicLoad", "main", "sleep_until_ns"]
+__all__ = ["EVERY_PERIOD", "QOS", "SLOW", "TopicLoad", "main"]
 
 QOS = PUBLISH_QOS
 """The graph's publisher QoS (boom_ros_toolkit.ros_qos)."""
@@ -77,33 +81,6 @@ SLOW = {"/boom/controller/status": 20, "/platform/motion": 20}
 DIAG_EVERY = 2000
 DIAG_SOURCES = ("roll_estimator", "setpoint", "controller", "valve_driver")
 """The graph's nodes that report on /diagnostics every 2000 periods (config/*.yaml)."""
-
-_CLOCK_MONOTONIC, _TIMER_ABSTIME = 1, 1
-
-
-class _Timespec(ctypes.Structure):
-    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
-
-
-_libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-_nanosleep = _libc.clock_nanosleep
-_nanosleep.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(_Timespec),
-                       ctypes.c_void_p]
-_nanosleep.restype = ctypes.c_int
-
-
-def sleep_until_ns(deadline_ns: int) -> None:
-    """Sleep until CLOCK_MONOTONIC (time.monotonic_ns) reaches `deadline_ns` (GIL released)."""
-    ts = _Timespec(deadline_ns // 1_000_000_000, deadline_ns % 1_000_000_000)
-    while _nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(ts), None) == 4:  # EINTR
-        pass
-
-
-def _percentile(sorted_vals: list[int], q: float) -> float:
-    if not sorted_vals:
-        return float("nan")
-    return float(sorted_vals[min(len(sorted_vals) - 1, int(q * len(sorted_vals)))])
-
 
 class TopicLoad:
     """One node with the graph's publishers and reusable messages (module docstring).
@@ -274,7 +251,6 @@ class TopicLoad:
         acked = all(p.wait_for_all_acked(Duration(seconds=ack_timeout_s))
                     for p in [*self.pubs.values(), *self.diag_pubs])
         ack_s = time.monotonic() - ack0
-        lat = sorted(late)
         wall_s = (end - t0) / 1e9
         # periods started in each 1 s window of the schedule's wall time
         windows: Counter[int] = Counter((k * dt + late[k]) // 1_000_000_000
@@ -294,9 +270,9 @@ class TopicLoad:
             "achieved_periods_per_s": periods / wall_s if wall_s > 0 else float("nan"),
             "min_periods_in_1s_window": min(full) if full else None,
             "max_periods_in_1s_window": max(full) if full else None,
-            "lateness_p50_us": _percentile(lat, 0.50) / 1e3,
-            "lateness_p99_us": _percentile(lat, 0.99) / 1e3,
-            "lateness_max_us": lat[-1] / 1e3 if lat else float("nan"),
+            "lateness_p50_us": stats.percentile(late, 50.0) / 1e3 if periods else math.nan,
+            "lateness_p99_us": stats.percentile(late, 99.0) / 1e3 if periods else math.nan,
+            "lateness_max_us": max(late) / 1e3 if periods else math.nan,
             "lateness_max_at_s": (max(range(periods), key=late.__getitem__) * dt / 1e9
                                   if periods else float("nan")),
             "periods_late_over_1_period_first_1s": sum(
@@ -320,13 +296,15 @@ class TopicLoad:
 
 
 def main() -> int:
-    """Command line: see the module docstring. Exit status 0, 1 when not all acknowledged, 2 when
-    no subscriber matched in time."""
+    """Command line: see the module docstring.
+
+    Exit status 0; 1 when not all was acknowledged; 2 when no subscriber matched in time.
+    """
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration-s", type=float, default=60.0)
     ap.add_argument("--rate-hz", type=float, default=2000.0)
     ap.add_argument("--domain-id", type=int,
-                    default=int(os.environ.get("ROS_DOMAIN_ID", "150")))
+                    default=int(os.environ.get("ROS_DOMAIN_ID", "50")))
     ap.add_argument("--wait-subscribers", type=int, default=1,
                     help="matched subscriptions every publisher needs before the start")
     ap.add_argument("--wait-timeout-s", type=float, default=60.0)

@@ -1,7 +1,7 @@
 """Watchdog reaction time of the valve driver in real time (wall clock).
 
-    .venv/bin/python tools/bench_watchdog.py [--trials 30] [--executor events|single]
-    .venv/bin/python tools/bench_watchdog.py --callbacks     (cost of the callbacks per period)
+    .venv/bin/python -m bench.watchdog [--trials 30] [--executor events|single] [--quick]
+    .venv/bin/python -m bench.watchdog --callbacks     (cost of the callbacks per period)
 
 One process, one executor: the valve_driver node (wall clock, config/valve_driver.yaml values
 but use_sim_time false) and a commander node whose wall-clock timer publishes a command every
@@ -14,18 +14,17 @@ waits for the driver's null output. Measured per trial, against the deadline exp
 - valve write: when 0 V was written to the backend (the valve output on hardware);
 - null: when the commander received the applied 0 V message (system clock, same host).
 
-Target (issue 5): the null within one control period (0.5 ms) after the deadline. Prints the
-median and max over the trials; docs/DRIVERS.md has the figures.
+Target (docs/DRIVERS.md): the null within one control period (0.5 ms) after the deadline, in
+every trial (the result ``watchdog``: its figures are the samples of all trials).
+``--callbacks`` (result ``watchdog-callbacks``): the median time of the driver's callback
+bodies, called directly (no executor), reported. ``--quick``: 3 trials; 2 x 500 calls.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import statistics
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -34,10 +33,11 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from bench import stats
+from bench.machine import ROOT
+from bench.result import Record, parse, parser
 from boom_drivers.valve_driver_node import QOS, ValveDriverNode
 from boom_msgs.msg import CylinderState, ValveCommand
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 class Commander(Node):
@@ -66,7 +66,8 @@ class Commander(Node):
         return next((t for t in self.nulls_ns if t >= t_ns), None)
 
 
-def time_callbacks(driver: ValveDriverNode, reps: int = 15, n: int = 5000) -> None:
+def time_callbacks(driver: ValveDriverNode, reps: int = 15, n: int = 5000
+                   ) -> dict[str, list[float]]:
     """Median time of the driver's callback bodies (called directly, no executor)."""
     cmd = ValveCommand(voltage_v=1.0, enabled=True)
     state = CylinderState(position_m=0.01)
@@ -82,19 +83,29 @@ def time_callbacks(driver: ValveDriverNode, reps: int = 15, n: int = 5000) -> No
     print(f"valve_driver callback bodies, median of {reps} x {n} calls (load average "
           f"{os.getloadavg()[0]:.1f}):")
     for name, xs in times.items():
-        print(f"  {name}: {statistics.median(xs):.1f} us (min {min(xs):.1f} us)")
+        print(f"  {name}: {stats.median(xs):.1f} us (min {min(xs):.1f} us)")
+    return times
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    """Command line: see the module docstring. Exit status 1 when a trial got no null."""
+    ap = parser("bench.watchdog", __doc__)
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--run-s", type=float, default=0.05, help="commands per trial (s)")
     ap.add_argument("--executor", choices=("events", "single"), default="events")
-    ap.add_argument("--domain-id", type=int, default=79)
+    ap.add_argument("--domain-id", type=int, default=59,
+                    help="ROS domain (default 59: below the tests' 120 and up)")
     ap.add_argument("--verbose", action="store_true", help="one line per trial")
     ap.add_argument("--callbacks", action="store_true",
                     help="only time the driver's callback bodies (cost per period)")
-    args = ap.parse_args(argv)
+    ap.add_argument("--reps", type=int, default=15, help="--callbacks: repeats (default 15)")
+    ap.add_argument("--calls", type=int, default=5000,
+                    help="--callbacks: calls per repeat (default 5000)")
+    args, argv = parse(ap, argv, {"trials": 3, "reps": 2, "calls": 500})
+    if args.trials < 1 or args.reps < 1 or args.calls < 1:
+        ap.error("--trials, --reps and --calls must be >= 1")
+    rec = Record("watchdog-callbacks" if args.callbacks else "watchdog", "bench.watchdog",
+                 argv, args)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=args.domain_id, args=[])
@@ -106,11 +117,14 @@ def main(argv: list[str] | None = None) -> int:
         parameter_overrides=[] if args.callbacks else [Parameter("use_sim_time", value=False)])
     if args.callbacks:
         try:
-            time_callbacks(driver)
+            times = time_callbacks(driver, args.reps, args.calls)
         finally:
             driver.destroy_node()
             rclpy.try_shutdown(context=ctx)
-        return 0
+        for name, xs in times.items():
+            rec.add(f"{name.strip('_')}_us", f"valve_driver {name}, per call ({args.calls} "
+                    "calls a sample)", "µs", xs)
+        return rec.finish(args.out, args.fail_on_miss)
     period_s = driver.values["watchdog_period_s"]
     deadline_ns = driver.logic.deadline_ns
     cmd = Commander(period_s, context=ctx)
@@ -183,21 +197,30 @@ def main(argv: list[str] | None = None) -> int:
         cmd.destroy_node()
         driver.destroy_node()
         rclpy.try_shutdown(context=ctx)
+    if not null_us:
+        print(f"no trial in {3 * args.trials} runs of commands: each tripped before the stop",
+              file=sys.stderr)
+        return 1
     print(f"valve_driver watchdog, real time, {args.executor} executor, {len(null_us)} trials "
           f"({skipped} skipped: tripped before the stop), "
-          f"deadline {deadline_ns * 1e-6:g} ms, check period {period_s * 1e3:g} ms")
-    for name, xs in (("trip (driver's deadline timer after the deadline)", trip_us),
-                     ("valve write (0 V to the backend after the deadline)", write_us),
-                     ("null (applied 0 V received after the deadline)", null_us)):
-        print(f"  {name}: median {statistics.median(xs):.0f} us, max {max(xs):.0f} us, "
-              f"min {min(xs):.0f} us")
+          f"deadline {deadline_ns * 1e-6:g} ms, check period {period_s * 1e3:g} ms; trips while "
+          f"commands were still sent (a gap > deadline): {early_trips}; load average "
+          f"{os.getloadavg()[0]:.1f}", flush=True)
+    rec.raw.update(skipped=skipped, early_trips=early_trips, deadline_s=deadline_ns * 1e-9,
+                   period_s=period_s)
     limit_us = period_s * 1e6
-    print(f"  within one period ({limit_us:.0f} us): valve write "
-          f"{sum(1 for x in write_us if x <= limit_us)}/{len(write_us)}, applied message "
-          f"{sum(1 for x in null_us if x <= limit_us)}/{len(null_us)}; trips while commands "
-          f"were still sent (a gap > deadline): {early_trips}; load average "
-          f"{os.getloadavg()[0]:.1f}")
-    return 0
+    for key, name, xs in (("trip_us", "trip (the driver's deadline timer after the deadline)",
+                           trip_us),
+                          ("write_us", "valve write (0 V to the backend after the deadline)",
+                           write_us),
+                          ("null_us", "null (applied 0 V received after the deadline)",
+                           null_us)):
+        rec.add(key, name, "µs", xs)
+    for key, name, xs in (("write_within_period", "valve writes", write_us),
+                          ("null_within_period", "null messages", null_us)):
+        rec.add(key, f"{name} within one period ({limit_us:.0f} µs), of {len(xs)}", "trials",
+                [stats.count_at_most(xs, limit_us)])
+    return rec.finish(args.out, args.fail_on_miss)
 
 
 if __name__ == "__main__":

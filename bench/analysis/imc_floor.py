@@ -1,6 +1,8 @@
 """The roll error floor of the setpoint generator alone: (1 - Q) applied to each test's input.
 
-    .venv/bin/python tools/imc_floor.py
+    .venv/bin/python -m bench.analysis.imc_floor
+
+An analysis of the model, not a benchmark (no timing).
 
 With a perfect servo and a perfect model, the IMC setpoint leaves the residual (1 - Q(s)) d(t)
 of the disturbance roll d: for test 1 the passive roll (platform roll through the suspension,
@@ -11,22 +13,22 @@ metrics window, computed by FFT over whole periods of the steady-state input.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
+from bench.machine import ROOT
 from boom_arc_controller.setpoint import SetpointConfig
 from boom_plant_sim.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 def one_minus_q(f_hz: np.ndarray, tau: float, n: int = 6) -> np.ndarray:
+    """1 - Q(j 2 pi f) of the setpoint's filter Q = (n tau s + 1) / (tau s + 1)^n."""
     s = 2j * np.pi * f_hz
     return 1.0 - (n * tau * s + 1.0) / (tau * s + 1.0) ** n
 
 
 def main() -> None:
+    """Print both tests' floors (module docstring)."""
     tau = SetpointConfig().filter_time_constant_s
     deg = 180.0 / math.pi
     dt = 1e-3

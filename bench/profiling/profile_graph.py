@@ -1,23 +1,25 @@
-"""Where a lockstep period of the one-process graph goes (issue 3). Not a test: numbers.
+"""Where a lockstep period of the one-process graph goes: a profiling aid, not a benchmark.
 
-    .venv/bin/python tools/profile_graph.py [--duration-s 3] [--top 15] [--no-intra-process]
-    .venv/bin/python tools/profile_graph.py --shared-clock-ab [--repeats 3] [--duration-s 3]
+    .venv/bin/python -m bench.profiling.profile_graph [--duration-s 3] [--top 15] \
+        [--no-intra-process]
+    .venv/bin/python -m bench.profiling.profile_graph --shared-clock-ab [--repeats 3] \
+        [--duration-s 3]
 
 Default: the whole graph in lockstep in this process (boom_bringup.ros_graph.run_in_process,
 test 1, ARC) under cProfile. Printed: executor events per period (``spin_once`` calls),
 publications per period, the share of the profiled time spent inside rclpy's ``spin_once``
 itself (take, deserialization, executor) and inside ``publish``, and the functions of this
 project with the most cumulative time. cProfile slows the run about 2x; the shares, not the
-absolute times, are what it tells. ``--no-intra-process``: every message through DDS, as
-before the in-process bus (boom_ros_toolkit.ros_intra).
+absolute times, are what it tells. ``--no-intra-process``: every message through DDS, without
+the in-process bus (boom_ros_toolkit.ros_intra).
 
 ``--shared-clock-ab``: an experiment, not a feature. Every sim-time node of the process
 subscribes ``/clock`` (four deliveries a period). This alternates runs of the stock graph and
 of one in which all those nodes' clocks hang on the first node's TimeSource (the others'
 ``/clock`` subscriptions destroyed: one delivery a period) and prints periods per second of
-each, unprofiled, both without the in-process bus (which sends /clock by function call
-anyway). It reaches into rclpy's private ``Node._time_source``, which is why the graph does
-not do it.
+each (medians by bench.stats), unprofiled, both without the in-process bus (which sends
+/clock by function call anyway). It reaches into rclpy's private ``Node._time_source``,
+which is why the graph does not do it.
 """
 
 from __future__ import annotations
@@ -26,16 +28,15 @@ import argparse
 import cProfile
 import itertools
 import pstats
-import statistics
-from pathlib import Path
 from typing import Any
 
 import boom_bringup.ros_graph as ros_graph
+from bench import stats
+from bench.machine import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.count(80)  # ROS domains 80-99: below bench_graph's 100+ and the tests' 120+
+_dom = itertools.cycle(range(80, 90))  # ROS domains 80-89: below bench.graph's and the tests'
 DT = 0.0005
 
 
@@ -45,6 +46,7 @@ def _run(duration_s: float, intra_process: bool = False) -> dict[str, Any]:
 
 
 def profile(duration_s: float, top: int, intra_process: bool) -> None:
+    """One profiled lockstep run; print the shares and the top functions of src/."""
     prof = cProfile.Profile()
     prof.enable()
     m = _run(duration_s, intra_process)
@@ -90,6 +92,7 @@ def _share_clock(graph: Any) -> None:
 
 
 def shared_clock_ab(repeats: int, duration_s: float) -> None:
+    """Alternate the stock graph and the one-/clock graph; print their periods per second."""
     stock_init = ros_graph.Graph.__init__
 
     def shared_init(self: Any, *args: Any, **kwargs: Any) -> None:
@@ -109,12 +112,14 @@ def shared_clock_ab(repeats: int, duration_s: float) -> None:
     finally:
         ros_graph.Graph.__init__ = stock_init  # type: ignore[method-assign]
     for label, r in rates.items():
-        print(f"{label}: median {statistics.median(r):.0f} periods/s "
+        print(f"{label}: median {stats.median(r):.0f} periods/s "
               f"({', '.join(f'{x:.0f}' for x in r)})")
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    """Command line: see the module docstring."""
+    ap = argparse.ArgumentParser(prog="python -m bench.profiling.profile_graph",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration-s", type=float, default=3.0)
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--shared-clock-ab", action="store_true")

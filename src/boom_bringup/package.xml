@@ -14,7 +14,9 @@
   <exec_depend>boom_plant_sim</exec_depend>
   <exec_depend>boom_ros_toolkit</exec_depend>
   <exec_depend>boom_sensors</exec_depend>
+  <exec_depend>boom_sim</exec_depend>
   <exec_depend>boom_tools</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

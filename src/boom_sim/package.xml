@@ -8,8 +8,11 @@
   <license>Apache-2.0</license>
 
   <exec_depend>boom_arc_controller</exec_depend>
+  <exec_depend>boom_drivers</exec_depend>
   <exec_depend>boom_model</exec_depend>
   <exec_depend>boom_plant_sim</exec_depend>
+  <exec_depend>boom_ros_toolkit</exec_depend>
+  <exec_depend>boom_sensors</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

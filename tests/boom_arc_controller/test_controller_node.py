@@ -202,7 +202,7 @@ def test_valid_inputs_drive_the_valve_and_invalid_roll_holds(bench: Bench) -> No
 
 def test_reset_service_restarts_theta_hat_also_with_a_gain_set_in_the_same_period() -> None:
     """~/reset (std_srvs/Trigger), then a gain change before the next period: θ̂ restarts
-    from nominal all the same (the gain change used to cancel the pending reset)."""
+    from nominal all the same (a gain change must not cancel the pending reset)."""
     from std_srvs.srv import Trigger
 
     b = Bench()

@@ -82,3 +82,31 @@ def test_registry_names_real_nodes_and_executables() -> None:
         assert hasattr(module, n.node_class), n
         assert importlib.import_module(n.params_module).SCHEMA.node == n.name
         assert scripts[(n.package, n.executable)] == f"{n.node_module}:main", n
+
+
+def test_every_topic_a_graph_node_reads_has_a_publisher_in_the_graph() -> None:
+    """The registry's topic table is the graph: nothing subscribed is left without a source
+    (but the operator's manual command, which comes from outside the simulated run)."""
+    from boom_bringup.registry import GRAPH
+
+    published = {t for n in GRAPH for t in n.publishes}
+    orphans = {t for n in GRAPH for t in n.subscribes} - published
+    assert orphans == {"/boom/valve/manual"}
+
+
+def test_the_graph_picture_has_one_lane_per_topic_and_its_subscribers(tmp_path: Path) -> None:
+    from boom_bringup.graph_picture import draw, edges, lanes
+    from boom_bringup.registry import GRAPH
+
+    assert ("valve_driver", "plant_sim", "/boom/valve/applied") in edges(GRAPH)
+    assert ("plant_sim", "roll_estimator", "/boom/height/left") in edges(GRAPH)
+    by_topics = {topics: (pub, set(subs)) for topics, pub, subs in lanes(GRAPH)}
+    assert by_topics["/boom/cylinder/state"] == (
+        "plant_sim", {"setpoint", "controller", "valve_driver"})
+    assert by_topics["/boom/height/left, /boom/height/right"] == (
+        "plant_sim", {"roll_estimator"})
+    assert not any("/clock" in topics for topics in by_topics)
+    out = tmp_path / "graph.svg"
+    draw(GRAPH, out)
+    # the README's picture is this one (python -m boom_bringup.graph_picture --out ...)
+    assert out.read_bytes() == (ROOT / "docs" / "node_graph.svg").read_bytes()

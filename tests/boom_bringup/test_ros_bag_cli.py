@@ -107,3 +107,68 @@ def test_offered_qos_in_the_bag_is_the_graphs_publisher_qos(bag: Path) -> None:
         assert (qos["history"], qos["depth"], qos["reliability"], qos["durability"]) == (
             "keep_last", PUBLISH_DEPTH, "reliable", "volatile"), t
 
+
+
+def _one_error_line(err: str) -> str:
+    (line,) = err.strip().splitlines()
+    assert line.startswith("boom-bag: error: "), line
+    return line
+
+
+def test_an_unknown_set_name_is_refused_with_the_nearest_one(
+        bag: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r"
+    assert main(["replay-test", str(bag), "--out", str(out), "--set", "arc.k1x=60"]) == 2
+    line = _one_error_line(capfd.readouterr().err)
+    assert line.startswith("boom-bag: error: --set controller/arc.k1x: controller has no "
+                           "parameter 'arc.k1x'; did you mean arc.k1? (its parameters: "), line
+    assert main(["replay-test", str(bag), "--out", str(out), "--from", "roll",
+                 "--set", "setpoint/filter_time_constant=0.02"]) == 2
+    assert "did you mean setpoint/filter_time_constant_s?" in _one_error_line(
+        capfd.readouterr().err)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["replay-test", "{bag}", "--out", "{tmp}/r", "--domain-id", "500"],
+     "--domain-id 500: allowed 0 to 232"),
+    (["replay-test", "{bag}", "--out", "{tmp}/afile"],
+     "--out '{tmp}/afile': exists and is not a folder"),
+    (["info", "{tmp}/broken"], "{tmp}/broken: cannot open the bag: Could not load YAML"),
+    (["info", "{tmp}/keyless"], "{tmp}/keyless: cannot open the bag: A metadata key is missing"),
+    (["check", "{tmp}/broken"], "{tmp}/broken: cannot open the bag: Could not load YAML"),
+])
+def test_bad_input_exits_2_with_one_line(
+        bag: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str], args: list[str],
+        words: str) -> None:
+    (tmp_path / "afile").write_text("not a folder\n")
+    for name, text in (("broken", "a: [\n"), ("keyless", "a: 1\n")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "metadata.yaml").write_text(text)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main([a.format(bag=bag, tmp=tmp_path) for a in args]) == 2
+    assert words.format(tmp=tmp_path) in _one_error_line(capfd.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_help_states_the_exit_statuses(capfd: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    text = capfd.readouterr().out
+    assert "exit status:" in text and "  1    the run failed" in text
+    assert "  2    bad input" in text
+
+
+@pytest.mark.parametrize("command", ["info", "check"])
+def test_a_closed_output_pipe_ends_quietly(bag: Path, command: str) -> None:
+    """boom-bag info BAG | head -1: no BrokenPipeError traceback, the status of SIGPIPE."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "boom_bringup.ros_bag_cli", command,
+                               str(bag)], stdout=write, stderr=subprocess.PIPE, text=True,
+                              timeout=120, check=False)
+    finally:
+        os.close(write)
+    assert (proc.returncode, proc.stderr) == (141, "")

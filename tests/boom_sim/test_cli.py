@@ -218,3 +218,110 @@ def test_sweep_bad_n_returns_2(
     assert rc == 2
     assert "--n" in _one_error_line(capsys.readouterr().err)
     _assert_nothing_written(out)
+
+
+# ------------------------------------------------------------------ tables, exit statuses
+
+
+def _cells(line: str) -> list[str]:
+    """The cells of a Markdown table row: split at the pipes that are not escaped."""
+    import re
+
+    return re.split(r"(?<!\\)\|", line.strip())[1:-1]
+
+
+def test_table_escapes_the_pipes_of_its_headers(
+    tmp_path: Path, scenario_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc = main(["run", "--scenario", str(scenario_file), "--controller", "pi", "--out",
+               str(tmp_path / "o"), "--duration-s", "2.0", "--trace-every", "40"])
+    assert rc == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("|")]
+    assert "| max \\|u\\| (V) |" in lines[0]
+    assert len(lines) == 3 and {len(_cells(ln)) for ln in lines} == {7}
+
+
+def test_a_short_duration_warns_which_window_the_indices_cover(
+    tmp_path: Path, scenario_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The README's kind of sweep: a run shorter than the scenario's window says so."""
+    rc = main(["sweep", "--scenario", str(scenario_file), "--controller", "pi", "--n", "2",
+               "--duration-s", "1.0", "--out", str(tmp_path / "s")])
+    assert rc == 0
+    assert capsys.readouterr().err.strip() == (
+        "boom-sim: warning: --duration-s 1 is shorter than the scenario's metrics window "
+        "(2 s, t = 2 to 4 s): the indices are over t = 0 to 1 s (the default window rule, "
+        "docs/SCENARIOS.md), not comparable with the scenario's")
+    assert json.loads((tmp_path / "s" / "sweep.json").read_text())[0]["window_s"] == [0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["identify", "--seed", "-1", "--out", "o"], "--seed -1: allowed an integer >= 0"),
+        (["sweep", "--controller", "pi", "--n", "2", "--sweep-seed", "-2", "--out", "o"],
+         "--sweep-seed -2: allowed an integer >= 0"),
+        (["run", "--controller", "pi", "--out", "afile"],
+         "--out 'afile': exists and is not a folder"),
+        (["run", "--controller", "pi", "--out", "afile/o"], "--out 'afile/o': cannot write there"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(
+    tmp_path: Path, scenario_file: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str], args: list[str], words: str,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("not a folder\n")
+    if args[0] != "identify":
+        args = [args[0], "--scenario", str(scenario_file), *args[1:]]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(args) == 2
+    assert words in _one_error_line(capsys.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_a_run_that_fails_writing_exits_1_with_one_line(
+    tmp_path: Path, scenario_file: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import errno
+
+    import boom_sim.cli
+
+    def full(path: Path, obj: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(boom_sim.cli, "_dump", full)
+    out = tmp_path / "out"
+    rc = main(["run", "--scenario", str(scenario_file), "--controller", "pi", "--out", str(out),
+               "--duration-s", "2.0"])
+    assert rc == 1
+    assert "No space left on device" in _one_error_line(capsys.readouterr().err)
+    _assert_nothing_written(out)
+
+
+def test_help_states_the_exit_statuses(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert "exit status:" in text and "  2    bad input" in text and "  1    the run failed" in text
+
+
+def test_a_closed_output_pipe_ends_quietly(tmp_path: Path, scenario_file: Path) -> None:
+    """boom-sim ... | head -1: no BrokenPipeError traceback, the status of SIGPIPE."""
+    import os
+    import subprocess
+    import sys
+
+    args = ["run", "--scenario", str(scenario_file), "--controller", "passive", "--duration-s",
+            "2.0", "--trace-every", "40", "--out", str(tmp_path / "r")]
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "boom_sim.cli", *args], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=300, check=False)
+    finally:
+        os.close(write)
+    assert (proc.returncode, proc.stderr) == (141, "")
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text())["controller"] == "passive"

@@ -305,7 +305,7 @@ def test_cpus_option_pins_the_run_and_refuses_what_is_not_a_cpu_here(
 def test_record_run_stopped_by_a_signal_leaves_a_closed_complete_bag(
         tmp_path: Path, sig: int, processes: bool) -> None:
     """boom_graph run --record, stopped mid-run: exit 128+signal, the bag closed and readable,
-    every message the recorder counted in it (issue 4: nothing received is lost)."""
+    every message the recorder counted in it (nothing received is lost)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rosbags.rosbag2 import Reader
 

@@ -57,3 +57,34 @@ def test_fault_scenario_offline_equals_graph(path: Path, local_discovery: None) 
         assert offline[key] == pytest.approx(graph[key], rel=0.02), (key, offline, graph)
     assert result.chain is not None
     assert result.chain.lost == graph["lost_commands"]
+
+
+def test_a_scenario_at_1_khz_runs_every_node_at_1_khz(tmp_path: Path,
+                                                       local_discovery: None) -> None:
+    """One control period: the scenario's, which the bring-up gives to every node."""
+    import yaml
+
+    from boom_bringup.ros_graph import Graph
+
+    data = yaml.safe_load((ROOT / "scenarios" / "paper_tc1.yaml").read_text())
+    data.update(control_period_s=0.001, duration_s=4.0, metrics={"window_s": 2.0})
+    path = tmp_path / "tc1_1khz.yaml"
+    path.write_text(yaml.safe_dump(data))
+    graph = Graph(ROOT / "config", {"plant_sim": {"scenario": str(path)}}, domain_id=DOMAIN)
+    try:
+        values = {n: graph.nodes[n].values for n in ("setpoint", "controller")}
+        assert values["setpoint"]["control_period_s"] == 0.001
+        assert values["controller"]["control_period_s"] == 0.001
+        assert graph.plant.dt == 0.001
+        graph.spin_until(lambda: False)
+        m = graph.plant.metrics()
+        refused = sum(v for n in ("setpoint", "controller")
+                      for k, v in graph.nodes[n].counters.counts.items() if "period_step" in k)
+    finally:
+        graph.close()
+    scenario = load_scenario(path)
+    offline = run_metrics(simulate(scenario, "arc"), scenario)
+    assert refused == 0 and m["lost_commands"] == 0
+    assert m["periods"] == 4000
+    for key in ("Me_deg", "mu_deg", "sigma_deg"):
+        assert offline[key] == pytest.approx(m[key], rel=0.02), key

@@ -208,6 +208,9 @@ class ControllerNode(Node):
 
     def _on_input(self, slot: int, msg: Any) -> None:
         self.gate.on_input(slot, msg, self._time.now_ns())
+        if self.gate.period_warning is not None:  # once: the counters go on
+            self.get_logger().error(f"refused: {self.gate.period_warning}")
+            self.gate.period_warning = None
 
     def _on_timer(self) -> None:
         self.gate.on_timer(self._time.now_ns())

@@ -42,7 +42,8 @@ SCHEMA = Schema(
     node="controller",
     params=(
         Param("controller", "arc", "active control law", choices=CONTROLLER_NAMES),
-        Param("control_period_s", 0.0005, "control period (paper: 0.5 ms)", unit="s",
+        Param("control_period_s", 0.0005, "control period (paper: 0.5 ms; boom_graph sets the "
+              "scenario's); input stamps that do not step by it are refused", unit="s",
               min=1e-4, max=0.01, read_only=True),
         Param("max_voltage_v", 10.0, "valve command limit", unit="V", exclusive_min=True,
               min=0.0, max=10.0),

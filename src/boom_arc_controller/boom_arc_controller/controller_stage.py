@@ -53,8 +53,8 @@ SENT_REMEMBERED = 64
 class Command:
     """The valve command of one period, and what changed.
 
-    One is built per period: slots and not frozen, 0.16 µs against 0.65 µs to build here
-    (timeit of the two dataclass forms with these five fields, 2026-12-14).
+    One is built per period: slots and not frozen, 0.16 µs against 0.65 µs for a frozen one
+    (timeit of the two dataclass forms with these five fields).
     """
 
     voltage_v: float

@@ -4,6 +4,9 @@ Every input message of the two nodes passes through here before it is used:
 
 - its stamp against the node clock (`check_stamp`): older than the input's timeout is
   ``stale_stamp``, ahead of the clock by more than the tolerance is ``future_stamp``;
+- its stamp against the input's previous one (`InputGate`): a step that is not a whole number
+  of control periods, or `RATE_STEPS` steps of several periods in a row (the input is
+  published at another rate than the node's ``control_period_s``), is ``period_step``;
 - its frame id (`check_frame`): ``frame_id``;
 - its numbers (`check_cylinder_state`, `check_setpoint`, `check_roll`): NaN/±Inf is
   ``non_finite``, outside the physical bounds of `InputBounds` is ``out_of_range``, arrays
@@ -53,7 +56,7 @@ __all__ = [
 
 REJECTION_KINDS = (
     "non_finite", "out_of_range", "oversized", "frame_id", "future_stamp", "stale_stamp",
-    "invalid",
+    "invalid", "period_step",
 )
 
 _H = HydraulicModel()
@@ -338,6 +341,9 @@ def guard_report(hold: HoldState, counters: RejectionCounters, time_jumps: int,
     return level, message, values
 
 
+RATE_STEPS = 4
+"""Steps of several control periods in a row that mean an input comes at another rate (lost
+messages are single steps: at 10 % random loss four in a row come once in 10^4 periods)."""
 PRIMARY, STATE = 0, 1
 """The gates' input slots: the roll (setpoint gate) or the setpoint (controller gate), and the
 cylinder state."""
@@ -349,7 +355,8 @@ class InputGate:
     Args:
         names: The inputs' names in messages and counters, e.g. ``("roll", "state")``.
         values: The node's parameters (read at every message, so run-time sets apply): the
-            ``<name>_timeout_s`` of each input, ``max_future_s``, ``<name>_frame_id``.
+            ``<name>_timeout_s`` of each input, ``max_future_s``, ``<name>_frame_id``,
+            ``control_period_s`` (the bring-up gives every node the scenario's).
         hold: The hold state the node reports (its own, or its stage's).
 
     A subclass says what a period's answer is: `check` (content checks of one message),
@@ -373,6 +380,11 @@ class InputGate:
         self.last_out_ns = -1
         """Stamp of the latest period answered (ns); -1 before the first."""
         self.pairer = self._new_pairer()
+        self._last_key = [-1, -1]
+        self._last_periods = [0, 0]
+        """Per input: the steps of several periods in a row that ended at its last stamp."""
+        self.period_warning: str | None = None
+        """The first period_step refusal, for the node to log once (it clears it)."""
 
     @property
     def timer_period_s(self) -> float:
@@ -392,15 +404,55 @@ class InputGate:
         """The content checks of one message of input ``slot`` (frame, numbers)."""
         raise NotImplementedError
 
+    def _period_step(self, slot: int, key: int) -> tuple[Rejection | None, int]:
+        """The input's stamps step by control periods: one, or several after a lost message.
+
+        Returns the refusal (or None) and the step in periods. The reference is the input's
+        last admitted stamp, so a message off the period grid, stale or in the future (a
+        foreign publisher's) moves nothing; one refused for coming at another rate (on the
+        grid, in time) becomes the reference, so that a single lost message costs one more.
+        """
+        last = self._last_key[slot]
+        if key <= last or last < 0:
+            return None, 1
+        period = round(self.values["control_period_s"] * 1e9)
+        step = key - last
+        n = round(step / period)
+        what = self.names[slot]
+        if n < 1 or abs(step - n * period) > max(1000, period // 100):
+            n = 0  # off the grid
+            why = "stamps must step by whole control periods"
+        elif n > 1 and self._last_periods[slot] >= RATE_STEPS - 1:
+            why = (f"{RATE_STEPS} steps of several periods in a row: the input comes at "
+                   "another rate")
+        else:
+            return None, n
+        return Rejection("period_step", f"{what} stamp {key * 1e-9:.6f} s is {step * 1e-9:g} s "
+                         f"after the previous one; control_period_s = {period * 1e-9:g} s: "
+                         f"{why} (set control_period_s to the period the input is published "
+                         "at)"), n
+
     def on_input(self, slot: int, msg: Any, now_ns: int) -> None:
         """One message of input ``slot`` at the node clock's ``now_ns``."""
         what = self.names[slot]
         key = stamp_ns(msg)
+        rej, periods = self._period_step(slot, key)
+        if rej is not None:
+            if periods > 1 and key - now_ns <= self.values["max_future_s"] * 1e9:
+                self._last_key[slot] = key  # on the grid, in time: another rate
+                self._last_periods[slot] += 1
+            self.counters.count(what, rej)
+            if self.counters.counts[f"rejected.{what}.period_step"] == 1:
+                self.period_warning = str(rej)
+            return
         checked = admit(what, msg, key, now_ns, self.values[f"{what}_timeout_s"],
                         self.values["max_future_s"], lambda: self.check(slot, msg),
                         self.fresh[slot], self.counters)
         if checked is None:
             return
+        if key > self._last_key[slot]:
+            self._last_key[slot] = key
+            self._last_periods[slot] = self._last_periods[slot] + 1 if periods > 1 else 0
         self.pairer.put(slot, checked)
         self._after_input(slot, msg, checked.problem, key, now_ns)
 
@@ -418,6 +470,8 @@ class InputGate:
         self.time_jumps += 1
         self.pairer = self._new_pairer()
         self.last_out_ns = -1
+        self._last_key = [-1, -1]
+        self._last_periods = [0, 0]
         for f in self.fresh:
             f.reset(now_ns)
 

@@ -17,7 +17,8 @@ SCHEMA = Schema(
     node="setpoint",
     params=(
         Param("control_period_s", 0.0005, "control period the filter is discretised for "
-              "(paper: 0.5 ms)", unit="s", min=1e-4, max=0.01, read_only=True),
+              "(paper: 0.5 ms; boom_graph sets the scenario's); input stamps that do not step "
+              "by it are refused", unit="s", min=1e-4, max=0.01, read_only=True),
         Param("filter_time_constant_s", _SC.filter_time_constant_s, "τ of the IMC filter "
               "Q(s) = (6τs+1)/(τs+1)^6", unit="s", min=1e-3, max=1.0),
         Param("stroke_limit_m", _SC.stroke_limit_m, "soft limit on |y_d|, inside the ±0.1 m "

@@ -7,6 +7,7 @@
 ``update`` rewrites the table of every ``## <node> (<package>)`` section of the file from the
 node's schema (prose around the tables is kept) and appends a section for a node that has none
 yet. The nodes and their schema modules come from the node registry (boom_bringup.registry).
+Exit statuses: EXIT_STATUS (also in --help).
 """
 
 from __future__ import annotations
@@ -19,6 +20,20 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from boom_bringup import registry
+from boom_ros_toolkit.cli_exit import (
+    EXIT_BAD_INPUT,
+    run_command,
+)
+
+EXIT_STATUS = """\
+exit status:
+  0    done
+  1    failed for another reason than its input
+  2    bad input: arguments (an unknown node), a file to update that is missing, not UTF-8
+       text or not writable; one line says what
+  130  interrupted (Ctrl-C)
+  141  the output was closed early (e.g. piped into head); nothing more is printed
+"""
 
 TYPES = {bool: "bool", int: "integer", float: "double", str: "string", tuple: "double[]"}
 
@@ -66,9 +81,10 @@ def update(path: Path) -> list[str]:
     return appended
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the boom-params console script."""
-    ap = argparse.ArgumentParser(prog="boom-params", description=__doc__.split("\n\n")[0])
+def _run(argv: Sequence[str] | None) -> int:
+    ap = argparse.ArgumentParser(prog="boom-params", description=__doc__.split("\n\n")[0],
+                                 epilog=EXIT_STATUS,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     names = [n.name for n in registry.NODES]
     for name, what in (("table", "print the node's parameter table"),
@@ -81,9 +97,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "update":
         target = Path(args.file)
         if not target.is_file():
-            print(f"boom-params: error: {target}: no such file", file=sys.stderr)
-            return 2
-        added = update(target)
+            what = "is not a file" if target.exists() else "no such file"
+            print(f"boom-params: error: {target}: {what}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        try:
+            added = update(target)
+        except UnicodeDecodeError:
+            print(f"boom-params: error: {target}: not UTF-8 text", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except PermissionError as exc:
+            print(f"boom-params: error: {target}: cannot write it ({exc.strerror})",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
         print(f"boom-params: updated {target}" + (f"; appended {', '.join(added)}" if added
                                                   else ""))
         return 0
@@ -93,6 +118,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print(importlib.import_module(module).SCHEMA.to_yaml(), end="")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom-params console script (exit statuses: EXIT_STATUS)."""
+    return run_command("boom-params", lambda: _run(argv), ())
 
 
 if __name__ == "__main__":

@@ -7,15 +7,18 @@ ros2 launch is not installable from PyPI, so this is the bring-up command:
     boom_graph run     --scenario ... --record runs/tc1 [--record-topics "/boom/roll ..."]
     boom_graph run     --scenario ... --standby      (a hot-standby controller, docs/SAFETY.md)
 
-Nodes: roll_estimator (boom_sensors), setpoint, controller, valve_driver (boom_arc_controller),
-plant_sim (boom_plant_sim); each gets ``--params-file config/<node>.yaml``. By default all five
-run in this process on one rclpy EventsExecutor, and the messages between them go by function
-call where only they read a topic (boom_ros_toolkit.ros_intra, docs/GRAPH.md; ``--no-intra-process``
-sends everything through DDS); ``--processes`` starts each as its own process
-(the console scripts ros2 run would start), stops them all on Ctrl-C and exits non-zero if a
-node dies. The graph runs on its own ROS domain (``--domain-id``, default 77) so that it does
-not meet other graphs on the machine. ``--record BAG`` adds the recorder (boom_tools) with
-``config/recorder.yaml``: in one process it is created before the other nodes, so the bag holds
+Nodes (boom_bringup.registry): roll_estimator (boom_sensors), setpoint, controller
+(boom_arc_controller), valve_driver (boom_drivers), plant_sim (boom_plant_sim); each gets
+``--params-file config/<node>.yaml``, and the scenario's control period (`with_control_period`:
+one period for every node). By default all five run in this process on one rclpy
+EventsExecutor, and the messages between them go by function call where only they read a topic
+(boom_ros_toolkit.ros_intra, docs/GRAPH.md; ``--no-intra-process`` sends everything through
+DDS); ``--processes`` starts each as its own process (the console scripts ros2 run would
+start), stops them all on Ctrl-C and exits non-zero if a node dies. The graph runs on
+``ROS_DOMAIN_ID`` (or ``--domain-id``), with discovery kept to this machine unless
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise. ``--record BAG`` adds the recorder
+(boom_tools) with ``config/recorder.yaml``: in one process it is created before the other
+nodes, so the bag holds
 the run from period 0 (docs/RECORDING.md). ``--standby`` adds a second controller
 (``controller_standby``: the controller executable renamed and remapped, with
 ``config/controller.yaml``'s values) and the command_mux in front of the valve driver
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import subprocess
@@ -43,10 +47,19 @@ from rclpy.signals import SignalHandlerOptions
 from boom_arc_controller.controllers import CONTROLLER_NAMES
 from boom_bringup import registry
 from boom_plant_sim.scenario_files import find_scenario
+from boom_plant_sim.scenario_model import MAX_DURATION_S
+from boom_ros_toolkit.cli_exit import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    quiet_when_output_closed,
+)
+from boom_sim.paper_tables import PAPER_FIGURES
 
-__all__ = ["NODES", "STANDBY_NODES", "Graph", "main", "run_in_process", "run_in_processes",
-           "standby_setup"]
+__all__ = ["EXIT_STATUS", "MAX_DOMAIN_ID", "NODES", "STANDBY_NODES", "Graph", "main",
+           "run_in_process", "run_in_processes", "standby_setup"]
 
+MAX_DOMAIN_ID = 232
+"""Largest ROS domain id Fast DDS maps to UDP ports."""
 NODES = tuple((n.name, n.node_module, n.node_class) for n in registry.GRAPH)
 """(name, module, class) of the graph's nodes, in creation order (boom_bringup.registry)."""
 
@@ -107,6 +120,64 @@ def standby_setup(
     return remaps, params
 
 
+PERIOD_PARAMS = (("setpoint", "control_period_s"), ("controller", "control_period_s"))
+"""The parameters the bring-up sets to the run's control period (the standby controller
+copies the controller's)."""
+
+
+def _file_values(config_dir: Path, node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in ``config_dir/<node>.yaml`` ({} without one)."""
+    import yaml
+
+    path = registry.config_file(node, config_dir)
+    if not path.is_file():
+        return {}
+    data = yaml.safe_load(path.read_text()) or {}
+    return dict((data.get(node) or {}).get("ros__parameters") or {})
+
+
+def control_period_s(config_dir: Path, overrides: dict[str, dict[str, Any]]) -> float:
+    """The run's control period: plant_sim's ``control_period_s`` override, else the scenario's.
+
+    The scenario is plant_sim's ``scenario`` (the override, else its config file's).
+    """
+    plant = {**_file_values(config_dir, "plant_sim"), **overrides.get("plant_sim", {})}
+    if float(plant.get("control_period_s", 0.0) or 0.0) > 0.0:
+        return float(plant["control_period_s"])
+    if not plant.get("scenario"):
+        raise ValueError("plant_sim.scenario is not set: no scenario, no control period")
+    from boom_plant_sim.scenario import load_scenario
+
+    return float(load_scenario(find_scenario(plant["scenario"])).control_period_s)
+
+
+def with_control_period(config_dir: Path, overrides: dict[str, dict[str, Any]]
+                        ) -> dict[str, dict[str, Any]]:
+    """``overrides`` with the run's control period given to every node that runs on it.
+
+    One control period: the scenario's (or plant_sim's override of it) goes to the setpoint
+    and controller nodes' ``control_period_s``, whatever their config files say. An override
+    that sets one of them to another value is refused (ValueError naming it), and so is a
+    valve driver whose command deadline is not longer than the period (its watchdog would
+    null the valve between two commands); the nodes refuse input stamps that step otherwise.
+    """
+    period = control_period_s(config_dir, overrides)
+    out = {k: dict(v) for k, v in overrides.items()}
+    valve = {**_file_values(config_dir, "valve_driver"), **out.get("valve_driver", {})}
+    if "deadline_s" in valve and float(valve["deadline_s"]) <= period:
+        raise ValueError(f"valve_driver.deadline_s = {valve['deadline_s']!r}: not longer than "
+                         f"the run's control period {period:g} s, so the watchdog would null "
+                         "the valve between two commands; set it above the period")
+    for node, name in PERIOD_PARAMS:
+        given = out.get(node, {}).get(name)
+        if given is not None and abs(float(given) - period) > 1e-12:
+            raise ValueError(f"{node}.{name} = {given!r}: the run's control period is "
+                             f"{period:g} s (the scenario's control_period_s, or plant_sim's "
+                             "override of it); the bring-up gives it to every node")
+        out.setdefault(node, {})[name] = period
+    return out
+
+
 def _plant_overrides(
     scenario: str, duration_s: float | None, metrics_out: str, mode: str
 ) -> dict[str, Any]:
@@ -134,7 +205,7 @@ class Graph:
     """
 
     def __init__(self, config_dir: Path, overrides: dict[str, dict[str, Any]] | None = None,
-                 domain_id: int = 77, recorder: dict[str, Any] | None = None,
+                 domain_id: int | None = None, recorder: dict[str, Any] | None = None,
                  standby: bool = False, intra_process: bool = True) -> None:
         import importlib
 
@@ -151,7 +222,8 @@ class Graph:
         # no rclpy signal handlers (rclpy's default for a non-default Context, made explicit):
         # they would shut the context down on Ctrl-C before the recorder took what DDS still
         # holds for it; boom_graph's main stops the run itself (_SIGNALLED)
-        rclpy.init(context=self.context, domain_id=domain_id,
+        rclpy.init(context=self.context,
+                   domain_id=default_domain_id() if domain_id is None else domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         order = NODES[:-1] + (STANDBY_NODES if standby else ()) + NODES[-1:]
         # a name in a node's own section of the config file it gets that it lacks is refused
@@ -174,7 +246,7 @@ class Graph:
                     parameter_overrides=[Parameter(k, value=v) for k, v in recorder.items()])
                 self.executor.add_node(self.recorder)
             remaps: dict[str, list[str]] = {}
-            values = dict(overrides or {})
+            values = with_control_period(config_dir, dict(overrides or {}))
             if standby:
                 remaps, values = standby_setup(config_dir, values)
             for name, module, cls in order:  # the plant last: it publishes its first sample
@@ -242,7 +314,7 @@ def _merge(
 
 def run_in_process(
     scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
-    domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
+    domain_id: int | None = None, mode: str = "lockstep", metrics_out: str = "",
     progress: bool = False, extra_params: dict[str, dict[str, Any]] | None = None,
     max_wall_s: float | None = None, record: dict[str, Any] | None = None,
     standby: bool = False, intra_process: bool = True,
@@ -297,7 +369,7 @@ def _rss_mb(pid: int) -> float:
 
 def run_in_processes(
     scenario: str, controller: str, config_dir: Path, duration_s: float | None = None,
-    domain_id: int = 77, mode: str = "lockstep", metrics_out: str = "",
+    domain_id: int | None = None, mode: str = "lockstep", metrics_out: str = "",
     extra_params: dict[str, dict[str, Any]] | None = None, record: dict[str, Any] | None = None,
     standby: bool = False,
 ) -> dict[str, Any]:
@@ -307,12 +379,13 @@ def run_in_processes(
     (SIGINT, it closes its bag) after the plant; DDS discovery between processes is not
     waited for, so the bag may miss the first periods (docs/RECORDING.md).
     """
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    env = dict(os.environ,
+               ROS_DOMAIN_ID=str(default_domain_id() if domain_id is None else domain_id))
     with tempfile.TemporaryDirectory() as tmp:
         out = metrics_out or str(Path(tmp) / "metrics.json")
-        extra = _merge({"controller": {"controller": controller},
-                        "plant_sim": _plant_overrides(scenario, duration_s, out, mode)},
-                       extra_params)
+        extra = with_control_period(config_dir, _merge(
+            {"controller": {"controller": controller},
+             "plant_sim": _plant_overrides(scenario, duration_s, out, mode)}, extra_params))
         procs: dict[str, subprocess.Popen[bytes]] = {}
         nodes = list(NODES)
         remaps: dict[str, list[str]] = {}
@@ -361,34 +434,106 @@ def run_in_processes(
                     p.wait()
 
 
-def _table(rows: Sequence[dict[str, Any]]) -> str:
-    lines = ["| controller | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) | max |u| (V) "
-             "| lost periods | real time x |", "|---|---|---|---|---|---|---|---|"]
+def _table(rows: Sequence[dict[str, Any]], scenario: str) -> str:
+    """The indices per controller, with the paper's figure beside them where it has one."""
+    lines = ["| controller | paper (deg) | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) "
+             "| max \\|u\\| (V) | lost periods | real time x |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        paper = PAPER_FIGURES.get((scenario, r["controller"]), "—")
         lines.append(
-            f"| {r['controller']} | {r['Me_deg']:.4f} | {r['mu_deg']:.4f} | {r['sigma_deg']:.4f} "
-            f"| {1e3 * r['max_cylinder_travel_m']:.1f} | {r['max_abs_valve_V']:.2f} "
-            f"| {r['lost_commands']} | {r['realtime_factor']:.2f} |"
+            f"| {r['controller']} | {paper} | {r['Me_deg']:.4f} | {r['mu_deg']:.4f} "
+            f"| {r['sigma_deg']:.4f} | {1e3 * r['max_cylinder_travel_m']:.1f} "
+            f"| {r['max_abs_valve_V']:.2f} | {r['lost_commands']} | {r['realtime_factor']:.2f} |"
         )
     return "\n".join(lines)
 
 
+def _legend(scenario_arg: str, out: str | None, window: Sequence[float]) -> str:
+    """What the table's columns mean, where the JSON went, and how to get a report."""
+    where = (f"the plant's metrics per controller: {out}/<controller>.json" if out else
+             "--out DIR writes the plant's metrics per controller as DIR/<controller>.json")
+    report = f"{out}_report" if out else "out/report"
+    return "\n".join((
+        f"M_e: largest |roll to target| over t = {window[0]:g}-{window[1]:g} s; mu, sigma: mean "
+        "and standard deviation of |roll to target| (deg; lower is better). The paper's",
+        "figures are for its own rig (flexible arms, sensor lag, valve nonlinearity). Lost "
+        "periods: lockstep periods no command answered (the valve held at 0 V).",
+        f"JSON: {where}.",
+        "Figures and an HTML page of the same runs (offline: the graph's chain, the same "
+        "indices):",
+        f"  .venv/bin/boom-report report --scenario {scenario_arg} --out {report}   "
+        f"then open {report}/report.html",
+    ))
+
+
+EXIT_STATUS = """\
+exit status:
+  0    done: the indices are printed
+  1    the run failed (a node died or its start-up failed, the wall-time bound was exceeded)
+  2    bad input: arguments, the scenario, a config file or a parameter value; one line says what
+  130  interrupted (Ctrl-C; 143 for SIGTERM): a --record bag is closed first
+  141  the output was closed early (e.g. piped into head); nothing more is printed
+"""
+
+
+def _duration(text: str) -> float:
+    """--duration-s: a finite number of seconds in (0, MAX_DURATION_S]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= MAX_DURATION_S):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be a finite number of seconds in (0, {MAX_DURATION_S:g}] "
+            "(leave it out for the scenario's duration_s)")
+    return value
+
+
+def _domain(text: str) -> int:
+    """--domain-id: a ROS domain id, 0 to MAX_DOMAIN_ID."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer in [0, "
+                                         f"{MAX_DOMAIN_ID}] (a ROS domain id)")
+    return value
+
+
+def default_domain_id() -> int:
+    """ROS_DOMAIN_ID, as every ROS 2 tool reads it (0 when unset)."""
+    return _domain(os.environ.get("ROS_DOMAIN_ID", "0") or "0")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the boom_graph console script."""
-    ap = argparse.ArgumentParser(prog="boom_graph", description=__doc__.split("\n\n")[0])
+    """Entry point of the boom_graph console script (exit statuses: EXIT_STATUS)."""
+    return quiet_when_output_closed(lambda: _main(argv))
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    ap = argparse.ArgumentParser(prog="boom_graph", description=__doc__.split("\n\n")[0],
+                                 epilog=EXIT_STATUS,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     for name in ("run", "compare"):
         p = sub.add_parser(name)
-        p.add_argument("--scenario", required=True)
+        p.add_argument("--scenario", required=True,
+                       help="a scenario file, or a shipped one by name (paper_tc1, "
+                            "faults/tc1_stuck; boom_plant_sim's scenarios/)")
         if name == "run":
             p.add_argument("--controller", choices=CONTROLLER_NAMES, default="arc")
         p.add_argument("--config-dir", default=str(registry.config_dir()),
                        help="folder with <node>.yaml parameter files (default: "
                             "boom_bringup's config/)")
-        p.add_argument("--duration-s", type=float, default=None)
+        p.add_argument("--duration-s", type=_duration, default=None,
+                       help="simulated run length in s (default: the scenario's duration_s)")
         p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
         p.add_argument("--processes", action="store_true", help="one process per node")
-        p.add_argument("--domain-id", type=int, default=77)
+        p.add_argument("--domain-id", type=_domain, default=None,
+                       help="ROS domain of the graph (default: ROS_DOMAIN_ID, else 0; a "
+                            "live view or a probe must use the same)")
         p.add_argument("--out", default=None, help="write metrics JSON files here")
         if name == "run":
             p.add_argument("--record", metavar="BAG", default=None,
@@ -409,12 +554,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                             "nodes of the process (default: by function call where only "
                             "they read it; docs/GRAPH.md)")
     args = ap.parse_args(argv)
+    if args.domain_id is None:
+        try:
+            args.domain_id = default_domain_id()
+        except argparse.ArgumentTypeError as exc:
+            print(f"boom_graph: error: ROS_DOMAIN_ID: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    # the simulated graph keeps to this machine unless the user says otherwise
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     controllers = CONTROLLER_NAMES if args.command == "compare" else (args.controller,)
     config_dir = Path(args.config_dir)
     if not (config_dir / "plant_sim.yaml").is_file():
         print(f"boom_graph: error: {config_dir}/plant_sim.yaml not found (--config-dir)",
               file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     if args.cpus is not None:
         from boom_ros_toolkit.ros_params import pin_to_cpus
 
@@ -422,7 +575,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             pin_to_cpus(args.cpus)
         except ValueError as exc:
             print(f"boom_graph: error: --cpus: {exc}", file=sys.stderr)
-            return 2
+            return EXIT_BAD_INPUT
     record: dict[str, Any] | None = None
     if getattr(args, "record", None):
         record = {"bag": str(Path(args.record).resolve())}
@@ -430,7 +583,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             record["topics"] = args.record_topics
     elif getattr(args, "record_topics", None):
         print("boom_graph: error: --record-topics needs --record BAG", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     from boom_ros_toolkit.ros_params import noted_signals
 
     # the first signal stops the run at its next turn (_stop_check), a second one at once
@@ -441,16 +594,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             sig = _SIGNALLED[0] if _SIGNALLED else signal.SIGINT
             print(f"\nboom_graph: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
             return 128 + sig
-        except (RuntimeError, ValueError) as exc:
+        except ValueError as exc:  # the scenario, a config file, a parameter value
             print(f"boom_graph: error: {exc}", file=sys.stderr)
-            return 1
+            return EXIT_BAD_INPUT
+        except RuntimeError as exc:
+            print(f"boom_graph: error: {exc}", file=sys.stderr)
+            return EXIT_FAILED
         finally:
             _SIGNALLED.clear()
     w = rows[0]["window_s"]
     print(f"scenario {Path(args.scenario).stem} through the node graph ({args.mode}, "
           f"{'one process per node' if args.processes else 'one process'}): indices over "
           f"t = {w[0]:g}-{w[1]:g} s")
-    print(_table(rows))
+    print(_table(rows, Path(args.scenario).stem))
+    print()
+    print(_legend(args.scenario, args.out, w))
     return 0
 
 

@@ -2,7 +2,8 @@ controller:
   ros__parameters:
     # active control law.
     controller: "arc"  # one of arc, pi, passive
-    # control period (paper: 0.5 ms).
+    # control period (paper: 0.5 ms; boom_graph sets the scenario's); input stamps that do not
+    # step by it are refused.
     control_period_s: 0.0005  # [s], in [0.0001, 0.01], read-only
     # valve command limit.
     max_voltage_v: 10.0  # [V], in (0, 10]

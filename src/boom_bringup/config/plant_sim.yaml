@@ -9,7 +9,8 @@ plant_sim:
     duration_s: 0.0  # [s], in [0, 3600], read-only
     # noise seed; -1 = the scenario's seed.
     seed: -1  # in [-1, 2147483647], read-only
-    # override of the scenario's control_period_s; 0 = the scenario's.
+    # override of the scenario's control_period_s; 0 = the scenario's; boom_graph gives the run's
+    # period to every node.
     control_period_s: 0.0  # [s], in [0, 0.01], read-only
     # wall time to wait for a period's command before it counts as lost.
     lockstep_timeout_s: 1.0  # [s], in [0.001, 60]

@@ -26,8 +26,8 @@ rerun_view:
     # graph; false for a replayed bag (the replay publishes the recorded topics only).
     decimated: true  # read-only
     # write the recording to this .rrd file ('' = no file; relative paths from the working
-    # directory); the layout goes next to it as .rbl.
-    rrd_path: "rerun_view.rrd"  # read-only
+    # directory; its folder is made); the layout goes next to it as .rbl.
+    rrd_path: "out/rerun_view.rrd"  # read-only
     # none (headless), spawn (start a rerun viewer) or connect (to a running viewer at connect_url).
     viewer: "none"  # one of none, spawn, connect, read-only
     # viewer address for viewer = connect (rerun's default gRPC proxy).

@@ -1,6 +1,7 @@
 setpoint:
   ros__parameters:
-    # control period the filter is discretised for (paper: 0.5 ms).
+    # control period the filter is discretised for (paper: 0.5 ms; boom_graph sets the
+    # scenario's); input stamps that do not step by it are refused.
     control_period_s: 0.0005  # [s], in [0.0001, 0.01], read-only
     # τ of the IMC filter Q(s) = (6τs+1)/(τs+1)^6.
     filter_time_constant_s: 0.03  # [s], in [0.001, 1]

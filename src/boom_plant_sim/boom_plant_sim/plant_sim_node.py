@@ -218,10 +218,9 @@ class PlantSimNode(Node):
         """Period k's platform motion, only when someone listens, as /sim/truth.
 
         Building it (five platform signals sampled) and the controller's status at 100 Hz
-        cost the loop about 5 us a period together (lockstep A/B, docs/GRAPH.md); the view's
-        copy gets the numbers without a message. A still DOF (ZeroProfile) is 0 without
-        sampling it (the five cost about 15 us a call on average in the graph,
-        docs/LIVE_VIEW.md, eleventh session).
+        cost the loop about 5 us a period together (docs/GRAPH.md); the view's copy gets the
+        numbers without a message. A still DOF (ZeroProfile) is 0 without sampling it (the
+        five would cost about 15 us a call in the graph).
         """
         full, view = self.pub_platform.wanted(self._stamp_ns)
         if not (full or view):

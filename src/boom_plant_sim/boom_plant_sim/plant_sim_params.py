@@ -20,7 +20,8 @@ SCHEMA = Schema(
         Param("seed", -1, "noise seed; -1 = the scenario's seed", min=-1, max=2**31 - 1,
               read_only=True),
         Param("control_period_s", 0.0, "override of the scenario's control_period_s; 0 = the "
-              "scenario's", unit="s", min=0.0, max=0.01, read_only=True),
+              "scenario's; boom_graph gives the run's period to every node", unit="s", min=0.0,
+              max=0.01, read_only=True),
         Param("lockstep_timeout_s", 1.0, "wall time to wait for a period's command before it "
               "counts as lost", unit="s", min=1e-3, max=60.0),
         Param("startup_retry_s", 0.2, "lockstep start-up: republish the first sample this "

@@ -38,19 +38,18 @@ VIEW_FIELDS: dict[str, tuple[str, ...]] = {
 }
 """What a ``<topic>/view`` copy carries of each message type: the fields the live view shows
 (boom_tools.rerun_view_node), as float64 in SI units; ``name[i]`` is element i of an array
-field. A copy sends these numbers, not the message (docs/LIVE_VIEW.md, eleventh session: a
-node that builds a message only for the view, or serializes one per sample, costs the loop)."""
+field. A copy sends these numbers, not the message: a node that built a message only for the
+view, or serialized one per sample, would cost the control loop (docs/LIVE_VIEW.md)."""
 
 VIEW_SUFFIX = "/view"
 """Name of a topic's decimated copy: ``/boom/roll`` -> ``/boom/roll/view``."""
 
 VIEW_BATCH_S = 0.2
 """Stamp time one batch of a copy covers (s): 10 samples at 50 Hz. Each message the view is sent
-costs the publishing loop (docs/LIVE_VIEW.md, tenth session: the 50 Hz copies one sample a
-message, 350 a second, cost +26 us per period, batched, 35 a second, +16 us in the same runs);
-the batch sends are now about 1 us of the graph's 2.5 us a period for the copies (eleventh
-session). At 0.2 s the view gets a batch 0.2 to 0.3 s after its first sample, and its logging
-thread's batch adds up to 0.5 s: live to the eye."""
+costs the publishing loop, so the samples go in batches: 35 messages a second for the seven
+copies instead of 350 (docs/LIVE_VIEW.md; bench.view_copies measures the cost). At 0.2 s the
+view gets a batch 0.2 to 0.3 s after its first sample, and its logging thread's batch adds up
+to 0.5 s: live to the eye."""
 
 
 def view_rate_param(what: str) -> Param:

@@ -1,4 +1,4 @@
-"""In-process delivery between the nodes of one process (the one-process graph; issue 3).
+"""In-process delivery between the nodes of one process (the one-process graph).
 
 A message between two nodes of one process normally goes through DDS: serialised, handed to
 Fast DDS, taken by the executor as one event, deserialised into new message objects. With the

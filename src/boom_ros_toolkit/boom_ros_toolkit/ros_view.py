@@ -8,11 +8,11 @@ publishes a topic the view shows also publishes a copy of it, decimated by stamp
 (the 100 Hz controller status and platform motion too: the view logs at 50 Hz). A copy carries
 only the numbers the view shows of each message (boom_ros_toolkit.decimation.VIEW_FIELDS, read from
 the message, or given by a node that has them without building one), not the message: building
-a status, platform or truth message for the view and serializing every sample (12 to 30 µs in
-the graph, from cold caches) cost the loop (docs/LIVE_VIEW.md, eleventh session). The samples
-go out in batches: one boom_msgs/ViewBatch (the stamps and a float64 matrix) per VIEW_BATCH_S
-of stamp time (boom_ros_toolkit.decimation.BlockBatcher), 5 messages a second per copy instead of
-50, since each message sent costs the loop too (tenth session). The copy is sent only while
+a status, platform or truth message for the view and serializing every sample would cost the
+loop 12 to 30 µs a sample (docs/LIVE_VIEW.md). The samples go out in batches: one
+boom_msgs/ViewBatch (the stamps and a float64 matrix) per VIEW_BATCH_S of stamp time
+(boom_ros_toolkit.decimation.BlockBatcher), 5 messages a second per copy instead of 50, since
+each message sent costs the loop too. The copy is sent only while
 something subscribes to it; that check runs at the decimated rate. A graph without a view pays
 the stamp read and the grid test per message: 0.5 µs per publication measured (0.87 against
 0.39 µs for a bare publish call on a stand-in publisher, timeit), 5 to 6 publications per

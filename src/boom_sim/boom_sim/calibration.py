@@ -1,4 +1,4 @@
-"""The calibration figures the simulated plant must keep (issue 2 §3), measured on the plant.
+"""The calibration figures the simulated plant must keep (docs/MODEL.md), measured on the plant.
 
 Each function runs the truth plant (default parameters, no scenario offsets) the way the paper
 obtained its figure; ``boom-sim calibrate`` prints them all and tests/boom_sim/test_calibration.py

@@ -8,7 +8,8 @@
     boom-sim calibrate --out DIR                       (the plant's calibration figures)
 
 Outputs are written to a temporary folder next to DIR and moved into DIR only when complete,
-so an error never leaves a half-written result behind. Exit status 2 on bad input.
+so an error never leaves a half-written result behind. Exit statuses: EXIT_STATUS (also in
+--help).
 """
 
 from __future__ import annotations
@@ -33,11 +34,23 @@ from boom_plant_sim.errors import ScenarioError
 from boom_plant_sim.plant import PLANT_SCALE_NAMES
 from boom_plant_sim.scenario import Scenario, load_scenario
 from boom_plant_sim.scenario_files import scenario_dir
+from boom_ros_toolkit.cli_exit import (
+    EXIT_BAD_INPUT,
+    run_command,
+)
 from boom_sim.simulate import ControlConfig, RunResult, Trace, run_metrics, simulate
 
-__all__ = ["main"]
+__all__ = ["EXIT_STATUS", "main"]
 
 DEG = 180.0 / math.pi
+EXIT_STATUS = """\
+exit status:
+  0    done
+  1    the run failed for another reason than its input (e.g. a file could not be written)
+  2    bad input: arguments, files (scenario, --out) or values; one line says what
+  130  interrupted (Ctrl-C); no partial output is kept
+  141  the output was closed early (e.g. piped into head); nothing more is printed
+"""
 
 
 class CliError(Exception):
@@ -62,9 +75,19 @@ def _done(label: str, started: float) -> None:
 
 @contextmanager
 def _staged_output(out: Path) -> Iterator[Path]:
-    """Yield a temporary folder; on success move its files into out, on error drop it."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    """Yield a temporary folder; on success move its files into out, on error drop it.
+
+    Raises:
+        CliError: out is a file, or no folder can be created there.
+    """
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {str(out)!r}: exists and is not a folder")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    except OSError as exc:
+        raise CliError(f"--out {str(out)!r}: cannot write there ({exc.strerror or exc})"
+                       ) from None
     try:
         yield stage
         out.mkdir(parents=True, exist_ok=True)
@@ -121,21 +144,29 @@ def _load(args: argparse.Namespace) -> Scenario:
     """Load the scenario with --duration-s / --seed applied.
 
     A shorter --duration-s than the scenario's metrics window falls back to the default
-    window rule (docs/SCENARIOS.md) and says so, instead of refusing the run.
+    window rule (docs/SCENARIOS.md) and says on stderr which window the indices then cover,
+    instead of refusing the run.
     """
     overrides: dict[str, Any] = {}
     if getattr(args, "seed", None) is not None:
         overrides["seed"] = args.seed
     duration = getattr(args, "duration_s", None)
+    own: tuple[float, float] | None = None
     if duration is not None:
         overrides["duration_s"] = duration
         base = load_scenario(args.scenario, {"seed": args.seed} if args.seed is not None else None)
         t0, t1 = base.metrics.resolve(base.duration_s)
         if t1 - t0 > duration:
             overrides["metrics"] = None
-            print(f"boom-sim: the metrics window ({t1 - t0:g} s) does not fit --duration-s "
-                  f"{duration:g}; using the default window rule", file=sys.stderr)
-    return load_scenario(args.scenario, overrides or None)
+            own = (t0, t1)
+    scenario = load_scenario(args.scenario, overrides or None)
+    if own is not None:
+        w0, w1 = scenario.metrics_interval_s()
+        print(f"boom-sim: warning: --duration-s {duration:g} is shorter than the scenario's "
+              f"metrics window ({own[1] - own[0]:g} s, t = {own[0]:g} to {own[1]:g} s): the "
+              f"indices are over t = {w0:g} to {w1:g} s (the default window rule, "
+              f"docs/SCENARIOS.md), not comparable with the scenario's", file=sys.stderr)
+    return scenario
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -151,7 +182,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _table(rows: Sequence[dict[str, Any]], paper: dict[str, float] | None = None) -> str:
     lines = [
-        "| controller | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) | max |u| (V) "
+        "| controller | M_e (deg) | mu (deg) | sigma (deg) | max travel (mm) | max \\|u\\| (V) "
         "| max load (kN) |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -191,9 +222,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seed(flag: str, value: int) -> int:
+    if value < 0:
+        raise CliError(f"{flag} {value}: allowed an integer >= 0")
+    return value
+
+
 def cmd_identify(args: argparse.Namespace) -> int:
     from boom_sim.identify import bode_plot, identify
 
+    _seed("--seed", args.seed)
     started = time.perf_counter()
     result = identify(seed=args.seed, progress=_progress("identify"))
     _done("identify", started)
@@ -233,9 +271,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.n < 1 or args.n > 100_000:
         raise CliError(f"--n {args.n}: allowed 1 to 100000")
-    scenario = _load(args)
     vary = _parse_vary(args.vary)
-    rng = np.random.default_rng(args.sweep_seed)
+    rng = np.random.default_rng(_seed("--sweep-seed", args.sweep_seed))
+    scenario = _load(args)
     members = []
     for i in range(args.n):
         scales = dict(scenario.plant_scales)
@@ -262,8 +300,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"p95 {np.percentile(me, 95):.4f} deg, max {me.max():.4f} deg; "
           f"aggregate {rows[0]['realtime_factor']:.0f}x real time")
     return 0
-
-
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -293,7 +329,9 @@ def cmd_results(args: argparse.Namespace) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="boom-sim", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="boom-sim", description=__doc__.split("\n\n")[0],
+                                epilog=EXIT_STATUS,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp: argparse.ArgumentParser, controller: bool) -> None:
@@ -335,20 +373,24 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the boom-sim console script."""
+def _run(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if getattr(args, "trace_every", 1) < 1:
         print("boom-sim: error: --trace-every must be >= 1", file=sys.stderr)
-        return 2
-    try:
+        return EXIT_BAD_INPUT
+    def run() -> int:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():  # before a run, not after it
+            raise CliError(f"--out {args.out!r}: exists and is not a folder")
         return int(args.func(args))
-    except (ScenarioError, CliError) as exc:
-        print(f"boom-sim: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\nboom-sim: interrupted; no partial output was kept", file=sys.stderr)
-        return 130
+
+    return run_command("boom-sim", run, (ScenarioError, CliError),
+                       "interrupted; no partial output was kept")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the boom-sim console script (exit statuses: EXIT_STATUS)."""
+    return _run(argv)
 
 
 if __name__ == "__main__":

@@ -8,9 +8,10 @@
     boom-report sim-bag --scenario FILE --controller C --out BAGDIR [--every N]
 
 ``report`` writes report.png, one PNG per figure (the paper's Figs. 10–13), report.html (self-
-contained), indices.json and indices.csv; it prints the indices table. Outputs go to a
-temporary folder next to the destination and are moved there only when complete. Exit
-status 2 on bad input, with one line naming what was wrong.
+contained), indices.json and indices.csv; it prints the indices table. A --window-s that does
+not lie inside a run is refused; a bag shorter than the default 20 s window is reported over
+the whole run, with a warning on stderr and on the page. Outputs go to a temporary folder next
+to the destination and are moved there only when complete.
 """
 
 from __future__ import annotations
@@ -25,21 +26,48 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from boom_plant_sim.errors import ScenarioError
+from boom_ros_toolkit.cli_exit import (
+    run_command,
+)
 from boom_sim.simulate import CONTROLLER_NAMES
 from boom_tools.traces import BoomTrace, TraceError
 
-__all__ = ["main", "simulated_trace"]
+__all__ = ["EXIT_STATUS", "main", "simulated_trace"]
+
+EXIT_STATUS = """\
+exit status:
+  0    done
+  1    the run failed for another reason than its input (e.g. a file could not be written)
+  2    bad input: arguments, files (scenario, bag, --out) or values; one line says what
+  130  interrupted (Ctrl-C); no partial output is kept
+  141  the output was closed early (e.g. piped into head); nothing more is printed
+"""
 
 
 class CliError(Exception):
     """Bad command-line input: one line, exit status 2."""
 
 
+
+
 @contextmanager
 def _staged(out: Path, is_dir: bool) -> Iterator[Path]:
-    """A temporary folder next to out; on success its content replaces out."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    """A temporary folder next to out; on success its content replaces out.
+
+    Raises:
+        CliError: out cannot be created there (a file where a folder is needed, or no
+            permission).
+    """
+    if is_dir and out.exists() and not out.is_dir():
+        raise CliError(f"--out {str(out)!r}: exists and is not a folder")
+    if not is_dir and out.is_dir():
+        raise CliError(f"--out {str(out)!r}: is a folder; give a file name")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    except OSError as exc:
+        raise CliError(f"--out {str(out)!r}: cannot write there ({exc.strerror or exc})"
+                       ) from None
     try:
         yield stage
         if is_dir:
@@ -67,7 +95,7 @@ def simulated_trace(scenario_path: str, controller: str, duration_s: float | Non
     window rule (as boom-sim does).
     """
     from boom_plant_sim.scenario import load_scenario
-    from boom_sim.simulate import simulate
+    from boom_sim.simulate import ControlConfig, simulate
     from boom_tools.traces import from_simulation
 
     overrides: dict[str, object] = {}
@@ -80,8 +108,10 @@ def simulated_trace(scenario_path: str, controller: str, duration_s: float | Non
         if t1 - t0 > duration_s:
             overrides["metrics"] = None
     scenario = load_scenario(scenario_path, overrides or None)
-    result = simulate(scenario, controller)
-    return from_simulation(result, scenario, controller)
+    control = ControlConfig()
+    result = simulate(scenario, controller, control)
+    return from_simulation(result, scenario, controller,
+                           theta_bounds=(control.arc.theta_min, control.arc.theta_max))
 
 
 def _controllers(text: str) -> list[str]:
@@ -113,9 +143,12 @@ def _load_traces(args: argparse.Namespace) -> tuple[list[BoomTrace], str]:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from boom_tools.report import markdown_table, write_report
+    from boom_tools.report import index_rows, markdown_table, window_notes, write_report
 
     traces, what = _load_traces(args)
+    index_rows(traces, args.window_s)  # a window outside a run: refused before any output
+    for note in window_notes(traces, args.window_s):
+        print(f"boom-report: warning: {note}", file=sys.stderr)
     out = Path(args.out)
     with _staged(out, True) as stage:
         rows = write_report(traces, stage, args.window_s, notes=[f"Runs from {what}."])
@@ -164,7 +197,9 @@ def cmd_sim_bag(args: argparse.Namespace) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="boom-report", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="boom-report", description=__doc__.split("\n\n")[0],
+                                epilog=EXIT_STATUS,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     def sim_args(sp: argparse.ArgumentParser) -> None:
@@ -200,17 +235,14 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the boom-report console script."""
+    """Entry point of the boom-report console script (exit statuses: EXIT_STATUS)."""
     args = _parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (CliError, TraceError, ScenarioError) as exc:
-        print(f"boom-report: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\nboom-report: interrupted; no partial output was kept", file=sys.stderr)
-        return 130
+    return run_command("boom-report", lambda: int(args.func(args)),
+                       (CliError, TraceError, ScenarioError),
+                       "interrupted; no partial output was kept")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ written recording back (entity path -> component -> values), for tests and inspe
 from __future__ import annotations
 
 import math
+import sys
 import time
 import uuid
 from collections.abc import Mapping, Sequence
@@ -30,7 +31,7 @@ from boom_tools.boom_scene import BoomScene
 from boom_tools.live_view import SERIES_PATHS, TIMELINE, LiveSample, samples_to_channels
 from boom_tools.traces import PLATFORM_DOFS, BoomTrace, Channel
 
-__all__ = ["DEFAULT_URL", "RerunAdapter", "blueprint", "read_rrd"]
+__all__ = ["DEFAULT_URL", "RerunAdapter", "blueprint", "read_rrd", "viewer_executable"]
 
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 SERIES_STYLE: dict[str, tuple[str, tuple[int, int, int]]] = {
@@ -62,6 +63,16 @@ def blueprint() -> Any:
         ),
         collapse_panels=True,
     )
+
+
+def viewer_executable() -> str | None:
+    """The rerun viewer installed beside this interpreter (``.venv/bin/rerun``), if any.
+
+    rerun-sdk looks the viewer up on PATH, which lacks ``.venv/bin`` when a tool is started as
+    ``.venv/bin/rerun_view`` without activating the venv; None: let rerun-sdk search PATH.
+    """
+    beside = Path(sys.executable).parent / "rerun"
+    return str(beside) if beside.is_file() else None
 
 
 class RerunAdapter:
@@ -104,7 +115,8 @@ class RerunAdapter:
         if rrd_path is not None:
             sinks.append(rr.FileSink(str(rrd_path)))
         if viewer == "spawn":
-            rr.spawn(port=9876, connect=False, recording=self.rec)
+            rr.spawn(port=9876, connect=False, recording=self.rec,
+                     executable_path=viewer_executable())
             sinks.append(rr.GrpcSink(DEFAULT_URL))
         elif viewer == "connect":
             sinks.append(rr.GrpcSink(connect_url))

@@ -43,6 +43,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
@@ -179,6 +180,8 @@ class RerunViewNode(Node):
             from boom_tools.rerun_adapter import RerunAdapter
 
             def adapter_factory(values: dict[str, Any]) -> Any:
+                if values["rrd_path"]:
+                    Path(values["rrd_path"]).parent.mkdir(parents=True, exist_ok=True)
                 return RerunAdapter(
                     rrd_path=values["rrd_path"] or None, viewer=values["viewer"],
                     connect_url=values["connect_url"], application_id=values["application_id"],

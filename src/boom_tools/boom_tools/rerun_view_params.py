@@ -43,9 +43,9 @@ SCHEMA = Schema(
               "publish (view_rate_hz, 50 Hz, in batches of 0.2 s) instead of the graph's "
               "topics, so that the view puts no reader on a topic of the graph; false for a "
               "replayed bag (the replay publishes the recorded topics only)", read_only=True),
-        Param("rrd_path", "rerun_view.rrd", "write the recording to this .rrd file ('' = no "
-              "file; relative paths from the working directory); the layout goes next to it "
-              "as .rbl", read_only=True),
+        Param("rrd_path", "out/rerun_view.rrd", "write the recording to this .rrd file ('' = "
+              "no file; relative paths from the working directory; its folder is made); the "
+              "layout goes next to it as .rbl", read_only=True),
         Param("viewer", "none", "none (headless), spawn (start a rerun viewer) or connect "
               "(to a running viewer at connect_url)", choices=("none", "spawn", "connect"),
               read_only=True),

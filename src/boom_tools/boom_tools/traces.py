@@ -37,6 +37,7 @@ import numpy.typing as npt
 from boom_model.metrics import Indices, indices, window_mask
 
 __all__ = [
+    "DEFAULT_WINDOW_S",
     "PLATFORM_DOFS",
     "TOPICS",
     "BoomTrace",
@@ -48,6 +49,8 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
+Bounds = tuple[tuple[float, ...], tuple[float, ...]]
+"""Projection bounds of the ARC's θ̂: (theta_min, theta_max), four values each."""
 PLATFORM_DOFS = ("roll_rad", "pitch_rad", "yaw_rad", "surge_m", "sway_m", "heave_m")
 TOPICS: dict[str, str] = {
     "/sim/truth": "boom_msgs/msg/PlantTruth",
@@ -61,6 +64,10 @@ TOPICS: dict[str, str] = {
     "/boom/height/right": "sensor_msgs/msg/Range",
 }
 """The topics a trace is read from and written to, with their types."""
+
+DEFAULT_WINDOW_S = 20.0
+"""The metrics window of a run without one of its own (a bag): the last 20 s, two cycles of
+the paper's test 1."""
 
 STATUS_EVERY = 20
 """write_bag: /boom/controller/status and /platform/motion every 20 periods (100 Hz at the
@@ -94,6 +101,9 @@ class BoomTrace:
         channels: Channel name -> Channel.
         window_s: Default metrics window (t_start, t_end) in s, e.g. the scenario's; None: the
             report's choice.
+        scenario: Name of the scenario that ran ("" when unknown, e.g. a sprayer's bag).
+        theta_bounds: The ARC's projection bounds (theta_min, theta_max), four values each in
+            the units of theta_hat; None when unknown.
     """
 
     label: str
@@ -101,6 +111,8 @@ class BoomTrace:
     source: str
     channels: dict[str, Channel] = field(default_factory=dict)
     window_s: tuple[float, float] | None = None
+    scenario: str = ""
+    theta_bounds: Bounds | None = None
 
     def has(self, name: str) -> bool:
         """Whether the channel exists and holds at least one sample."""
@@ -120,41 +132,75 @@ class BoomTrace:
         t = self["roll_to_target_rad"].t_s
         return float(t[-1]) if t.size else 0.0
 
-    def resolve_window(self, window: str | float | None) -> tuple[float, float]:
-        """The metrics window of this trace.
-
-        Args:
-            window: None (the trace's own window, else the last 20 s: two cycles of the
-                paper's test 1), a length W in s (the last W s of the run) or "T0:T1" (s).
+    def extent_s(self) -> tuple[float, float]:
+        """Start and end of the run (s): the first roll sample and one period past the last.
 
         Raises:
-            TraceError: A malformed or empty window.
+            TraceError: Fewer than two roll samples.
         """
         t = self["roll_to_target_rad"].t_s
         if t.size < 2:
             raise TraceError(f"{self.source}: fewer than two roll samples")
-        dt = float(np.median(np.diff(t)))
-        end = float(t[-1]) + dt
+        return float(t[0]), float(t[-1]) + float(np.median(np.diff(t)))
+
+    def resolve_window(self, window: str | float | None) -> tuple[float, float]:
+        """The metrics window of this trace.
+
+        Args:
+            window: None (the trace's own window, else the last DEFAULT_WINDOW_S of the run,
+                or the whole run when it is shorter), a length W in s (the last W s of the
+                run) or "T0:T1" (s).
+
+        Raises:
+            TraceError: A malformed or empty window, or a given window (W or T0:T1) that does
+                not lie inside the run: it is refused, not cut to the run.
+        """
+        start, end = self.extent_s()
+        t = self["roll_to_target_rad"].t_s
+        slack = end - float(t[-1])  # one period: a window may be off by one sample
         if window is None:
             if self.window_s is not None:
                 return self.window_s
-            window = 20.0
+            return max(start, end - DEFAULT_WINDOW_S), end
+        run = (f"{self.source} runs from t = {start:g} to {end:g} s "
+               f"({end - start:g} s)")
         if isinstance(window, str) and ":" in window:
             try:
                 t0, t1 = (float(x) for x in window.split(":", 1))
             except ValueError:
                 raise TraceError(f"window {window!r}: expected W or T0:T1 in seconds") from None
-        else:
-            try:
-                length = float(window)
-            except ValueError:
-                raise TraceError(f"window {window!r}: expected W or T0:T1 in seconds") from None
-            if not (math.isfinite(length) and length > 0.0):
-                raise TraceError(f"window {window!r}: the length must be a finite number > 0 s")
-            t0, t1 = max(float(t[0]), end - length), end
-        if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
-            raise TraceError(f"window {window!r}: need finite T0 < T1")
-        return t0, t1
+            if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+                raise TraceError(f"window {window!r}: need finite T0 < T1")
+            if t0 < start - slack or t1 > end + slack:
+                raise TraceError(f"window {window!r} reaches outside the run: {run}; give "
+                                 f"T0:T1 within {start:g}:{end:g}")
+            return t0, t1
+        try:
+            length = float(window)
+        except ValueError:
+            raise TraceError(f"window {window!r}: expected W or T0:T1 in seconds") from None
+        if not (math.isfinite(length) and length > 0.0):
+            raise TraceError(f"window {window!r}: the length must be a finite number > 0 s")
+        if length > end - start + slack:
+            raise TraceError(f"window {window!r}: {length:g} s is longer than the run: {run}; "
+                             f"give at most {end - start:g} s")
+        return max(start, end - length), end
+
+    def default_window_cut(self, window: str | float | None) -> str | None:
+        """Why the window is shorter than asked: the default one in a run shorter than it.
+
+        Returns:
+            A sentence naming the run and the window used when ``window`` is None, the trace
+            has no window of its own and lasts less than DEFAULT_WINDOW_S; None otherwise.
+        """
+        if window is not None or self.window_s is not None:
+            return None
+        start, end = self.extent_s()
+        if end - start >= DEFAULT_WINDOW_S:
+            return None
+        return (f"{self.source} lasts {end - start:g} s, less than the default "
+                f"{DEFAULT_WINDOW_S:g} s window: the indices are over the whole run, t = "
+                f"{start:g} to {end:g} s (give --window-s to choose)")
 
     def roll_indices(self, window_s: tuple[float, float]) -> Indices:
         """M_e, μ, σ of the roll to target over the window, in rad (boom_model.metrics)."""
@@ -182,11 +228,13 @@ def _arr(x: Iterable[float] | npt.ArrayLike) -> FloatArray:
 def from_simulation(
     result: Any, scenario: Any, controller: str, label: str | None = None,
     duration_s: float | None = None,
+    theta_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> BoomTrace:
     """Trace of an offline run (boom_sim.simulate.simulate's RunResult).
 
     The simulator's trace has one row per control period; the platform's pitch, yaw and
-    translations are sampled from the scenario's profiles on the same grid.
+    translations are sampled from the scenario's profiles on the same grid. ``theta_bounds``
+    (theta_min, theta_max) are the projection bounds of the ARC that ran, when known.
     """
     d = result.trace.data
     t = _arr(d["t_s"])
@@ -205,8 +253,10 @@ def from_simulation(
         ch["theta_hat"] = Channel(t, _arr(result.trace.theta_hat))
     dur = scenario.duration_s if duration_s is None else duration_s
     t0, t1 = scenario.metrics.resolve(dur)
+    bounds = (None if theta_bounds is None else
+              (tuple(float(x) for x in theta_bounds[0]), tuple(float(x) for x in theta_bounds[1])))
     return BoomTrace(label or controller, controller, f"simulator: {scenario.name}", ch,
-                     (float(t0), float(t1)))
+                     (float(t0), float(t1)), scenario=str(scenario.name), theta_bounds=bounds)
 
 
 # --- bags --------------------------------------------------------------------------------------
@@ -215,13 +265,40 @@ def _stamp_s(msg: Any) -> float:
     return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
 
 
+def _recorded_context(bag: Path) -> tuple[str, Bounds | None]:
+    """The scenario's name and the ARC's projection bounds recorded with the bag, when there.
+
+    The name is the file name (without suffix) of plant_sim's ``scenario`` parameter, the
+    bounds the controller's ``arc.theta_min`` and ``arc.theta_max``.
+    """
+    import yaml
+
+    from boom_tools.bag_io import BagError, read_parameters
+
+    try:
+        params = read_parameters(bag)
+    except (BagError, yaml.YAMLError, AttributeError):  # custom data of another tool
+        return "", None
+    scenario = params.get("plant_sim", {}).get("scenario", "")
+    name = Path(scenario).stem if isinstance(scenario, str) and scenario else ""
+    ctrl = params.get("controller", {})
+    lo: Any = ctrl.get("arc.theta_min")
+    hi: Any = ctrl.get("arc.theta_max")
+    try:
+        bounds = (tuple(float(x) for x in lo), tuple(float(x) for x in hi))
+    except (TypeError, ValueError):
+        return name, None
+    return name, (bounds if len(bounds[0]) == len(bounds[1]) == 4 else None)
+
+
 def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
     """Read a rosbag2 bag (MCAP or sqlite3) of the graph's topics into a trace.
 
     Times are the header stamps. The bag needs a roll source: /sim/truth or /boom/roll. The
     bag is refused when one of the topics read here (TOPICS) has another type, a type this
     stack does not know or a definition that differs from ours (bag_io.check_bag_types);
-    the bag's other topics are not read and not checked.
+    the bag's other topics are not read and not checked. The scenario's name and the ARC's
+    projection bounds come from the node parameters recorded with the bag, when there.
 
     Raises:
         TraceError: The bag cannot be opened, has a read topic of a wrong or mismatched type
@@ -303,7 +380,9 @@ def from_bag(path: str | Path, label: str | None = None) -> BoomTrace:
                          f"(topics: {', '.join(bag_topics) or 'none'})")
     if controller == "" and "theta_hat" in ch:
         controller = "arc"
-    return BoomTrace(label or controller or bag.name, controller, str(bag), ch)
+    scenario, bounds = _recorded_context(bag)
+    return BoomTrace(label or controller or bag.name, controller, str(bag), ch,
+                     scenario=scenario, theta_bounds=bounds)
 
 
 def _resample(ch: Channel | None, t: FloatArray, default: float = math.nan) -> FloatArray:
