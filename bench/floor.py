@@ -251,9 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ring-size", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=1,
                     help="measurements of each floor, one after another (default 1)")
-    ap.add_argument("--domain-id", type=int, default=110,
-                    help="ROS domain of the timer and the ring (default 110: below the "
-                         "tests' 120 and up)")
+    ap.add_argument("--domain-id", type=int, default=40,
+                    help="ROS domain of the timer and the ring (default 40: below the "
+                         "tests' 100 and up)")
     ap.add_argument("--cpus", default="",
                     help="run the floors (and the ring's processes) only on these CPUs, e.g. 1 "
                          "(sched_setaffinity, as boom_graph --cpus; default: any)")

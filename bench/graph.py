@@ -44,9 +44,9 @@ from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
-# ROS domains 100-119, one per run in turn: below the test slices (tests/domains.py, 120 and
+# ROS domains 20-39, one per run in turn: below the test slices (tests/domains.py, 100 and
 # up), so a benchmark and a test run on the same machine do not discover each other
-_dom = itertools.cycle(range(100, 120))
+_dom = itertools.cycle(range(20, 40))
 
 CASES = (("2khz_idle", "2 kHz, second core idle", 0.0005, False),
          ("2khz_busy", "2 kHz, second core busy", 0.0005, True),

@@ -80,7 +80,7 @@ from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.cycle(range(60, 80))  # ROS domains 60-79: below the tests' 120-217
+_dom = itertools.cycle(range(60, 80))  # ROS domains 60-79: below the tests' 100 and up
 
 
 def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,

@@ -402,7 +402,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"))
     ap.add_argument("--compression", default="none")
     ap.add_argument("--domain-id", type=int, default=50,
-                    help="ROS domain (default 50: below the tests' 120 and up)")
+                    help="ROS domain (default 50: below the tests' 100 and up)")
     ap.add_argument("--queue-depth", type=int, default=None,
                     help="recorder queue_depth (default: config/recorder.yaml)")
     ap.add_argument("--bag", default=None,

@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--run-s", type=float, default=0.05, help="commands per trial (s)")
     ap.add_argument("--executor", choices=("events", "single"), default="events")
     ap.add_argument("--domain-id", type=int, default=59,
-                    help="ROS domain (default 59: below the tests' 120 and up)")
+                    help="ROS domain (default 59: below the tests' 100 and up)")
     ap.add_argument("--verbose", action="store_true", help="one line per trial")
     ap.add_argument("--callbacks", action="store_true",
                     help="only time the driver's callback bodies (cost per period)")

@@ -1,8 +1,6 @@
 """Paired statistics of saved live-view benchmark results, per run and pooled. An analysis.
 
     .venv/bin/python -m bench.analysis.live_view_pool out/bench/live-view.json [more.json ...]
-    .venv/bin/python -m bench.analysis.live_view_pool docs/bench/live_view_copies_run1.txt \
-        docs/bench/live_view_copies_run2.txt
 
 Reads results of ``bench.live_view --view process --control`` with one view case: the result
 files it writes (``*.json``, exact values), or its printed output saved as text (a table row

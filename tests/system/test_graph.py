@@ -28,7 +28,7 @@ from subprocs import start, stop_when_ready
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 TC1 = ROOT / "scenarios" / "paper_tc1.yaml"
-_domains = domain_ids(0, 14)
+_domains = domain_ids(0, 20)
 _signal_domains = domain_ids(86, 4)  # the signal tests: boom_graph in a child process
 
 

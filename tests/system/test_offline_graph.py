@@ -23,7 +23,7 @@ from domains import domain_ids
 
 ROOT = Path(__file__).resolve().parents[2]
 FAULTS = sorted((ROOT / "scenarios" / "faults").glob("*.yaml"))
-DOMAIN = next(domain_ids(14, 6))
+DOMAIN = next(domain_ids(113, 6))
 """One id for every run: each graph is alone in this process, with discovery off."""
 
 

@@ -452,14 +452,23 @@ def init_ros(args: Sequence[str] | None, *, context: Context | None = None,
     return True
 
 
-def make_node(factory: Callable[[], _N]) -> _N | None:
-    """``factory()``; for invalid parameters one line per problem on stderr and None."""
+def make_node(factory: Callable[[], _N], context: Context | None = None) -> _N | None:
+    """``factory()``; for invalid parameters one line per problem on stderr and None.
+
+    A node being built when Ctrl-C (or SIGTERM) shuts its context down fails inside rclpy
+    (a publisher or node of a shut-down context); that is an interruption, not an error:
+    KeyboardInterrupt, which the node's main ends on with status 0.
+    """
     try:
         return factory()
     except ParameterError as exc:
         for problem in exc.problems:
             print(f"{exc.node}: invalid parameters: {problem}", file=sys.stderr)
         return None
+    except Exception:
+        if (context if context is not None else rclpy.get_default_context()).ok():
+            raise
+        raise KeyboardInterrupt from None
 
 
 def run_node(
@@ -491,7 +500,7 @@ def run_node(
     executor: Executor | None = None
     try:
         node = make_node(node_factory if context is None
-                         else lambda: node_factory(context=context))
+                         else lambda: node_factory(context=context), context)
         if node is None:
             return 2
         executor = executor_factory(context=context)
