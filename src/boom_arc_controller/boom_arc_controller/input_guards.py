@@ -380,6 +380,7 @@ class InputGate:
         self.last_out_ns = -1
         """Stamp of the latest period answered (ns); -1 before the first."""
         self.pairer = self._new_pairer()
+        self._timeout_keys = (f"{names[0]}_timeout_s", f"{names[1]}_timeout_s")
         self._last_key = [-1, -1]
         self._last_periods = [0, 0]
         """Per input: the steps of several periods in a row that ended at its last stamp."""
@@ -445,16 +446,22 @@ class InputGate:
             if self.counters.counts[f"rejected.{what}.period_step"] == 1:
                 self.period_warning = str(rej)
             return
-        checked = admit(what, msg, key, now_ns, self.values[f"{what}_timeout_s"],
-                        self.values["max_future_s"], lambda: self.check(slot, msg),
-                        self.fresh[slot], self.counters)
-        if checked is None:
+        v = self.values
+        rej = check_stamp(what, key, now_ns, v[self._timeout_keys[slot]], v["max_future_s"])
+        if rej is not None:  # its period is not real: not paired (as `admit`)
+            self.counters.count(what, rej)
             return
+        problem = self.check(slot, msg)
+        if problem is None:
+            self.fresh[slot].mark(key)
+        else:
+            self.counters.count(what, problem)
+        checked = Checked(msg, problem)
         if key > self._last_key[slot]:
             self._last_key[slot] = key
             self._last_periods[slot] = self._last_periods[slot] + 1 if periods > 1 else 0
         self.pairer.put(slot, checked)
-        self._after_input(slot, msg, checked.problem, key, now_ns)
+        self._after_input(slot, msg, problem, key, now_ns)
 
     def on_timer(self, now_ns: int) -> None:
         """A tick of the node's timer: answer a period nobody answered if an input is stale."""

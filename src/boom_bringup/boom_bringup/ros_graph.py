@@ -456,14 +456,15 @@ def _legend(scenario_arg: str, out: str | None, window: Sequence[float]) -> str:
     report = f"{out}_report" if out else "out/report"
     return "\n".join((
         f"M_e: largest |roll to target| over t = {window[0]:g}-{window[1]:g} s; mu, sigma: mean "
-        "and standard deviation of |roll to target| (deg; lower is better). The paper's",
-        "figures are for its own rig (flexible arms, sensor lag, valve nonlinearity). Lost "
-        "periods: lockstep periods no command answered (the valve held at 0 V).",
+        "and standard deviation",
+        "of |roll to target| (deg; lower is better). The paper's figures are for its own rig",
+        "(flexible arms, sensor lag, valve nonlinearity). Lost periods: lockstep periods that no",
+        "command answered (the valve held at 0 V).",
         f"JSON: {where}.",
         "Figures and an HTML page of the same runs (offline: the graph's chain, the same "
         "indices):",
-        f"  .venv/bin/boom-report report --scenario {scenario_arg} --out {report}   "
-        f"then open {report}/report.html",
+        f"  .venv/bin/boom-report report --scenario {scenario_arg} --out {report}",
+        f"  then open {report}/report.html",
     ))
 
 

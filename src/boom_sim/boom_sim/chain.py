@@ -75,12 +75,62 @@ class _Header:
         self.frame_id = frame_id
 
 
-class _Msg:
-    """A message stand-in: a header and the named fields."""
+class _Range:
+    """sensor_msgs/Range's fields that the estimator reads."""
 
-    def __init__(self, ns: int, frame_id: str, **fields: Any) -> None:
+    __slots__ = ("header", "max_range", "min_range", "range")
+
+    def __init__(self, ns: int, frame_id: str, range_m: float, lo: float, hi: float) -> None:
         self.header = _Header(ns, frame_id)
-        self.__dict__.update(fields)
+        self.range, self.min_range, self.max_range = range_m, lo, hi
+
+
+class _State:
+    """boom_msgs/CylinderState."""
+
+    __slots__ = ("header", "load_pressure_pa", "position_m", "pressure_a_pa", "pressure_b_pa",
+                 "velocity_m_s")
+
+    def __init__(self, ns: int, y: float, pa: float, pb: float) -> None:
+        self.header = _Header(ns, "boom_cylinder")
+        self.position_m, self.velocity_m_s = y, math.nan
+        self.pressure_a_pa, self.pressure_b_pa, self.load_pressure_pa = pa, pb, pa - pb
+
+
+class _Roll:
+    """boom_msgs/RollEstimate."""
+
+    __slots__ = (
+        "header",
+        "heights_m",
+        "held_for_s",
+        "roll_rad",
+        "roll_rate_rad_s",
+        "sensor_positions_m",
+        "sensor_status",
+        "sensor_valid",
+        "valid",
+    )
+
+    def __init__(self, ns: int, s: Any, positions_m: tuple[float, float]) -> None:
+        self.header = _Header(ns, "boom")
+        self.roll_rad, self.roll_rate_rad_s = s.roll_rad, s.roll_rate_rad_s
+        self.heights_m, self.sensor_positions_m = s.heights_m, positions_m
+        self.sensor_valid, self.sensor_status = s.sensor_used, s.sensor_status
+        self.valid, self.held_for_s = s.valid, s.held_for_s
+
+
+class _Setpoint:
+    """boom_msgs/CylinderSetpoint."""
+
+    __slots__ = ("acceleration_m_s2", "header", "jerk_m_s3", "position_m", "valid",
+                 "velocity_m_s")
+
+    def __init__(self, out: SetpointOutput) -> None:
+        self.header = _Header(out.stamp_ns, "boom_cylinder")
+        self.position_m, self.velocity_m_s = out.position_m, out.velocity_m_s
+        self.acceleration_m_s2, self.jerk_m_s3 = out.acceleration_m_s2, out.jerk_m_s3
+        self.valid = out.valid
 
 
 @dataclass(frozen=True)
@@ -177,6 +227,16 @@ class OfflineChain:
         self._queue: deque[tuple[Callable[[Any], None], Any]] = deque()
         self._to_estimator: tuple[Callable[[Any], None], ...] = (
             lambda m: self.pairer.put(0, m), lambda m: self.pairer.put(1, m))
+        self._state_to_setpoint: Callable[[Any], None] = (
+            lambda m: self.setpoint.on_input(STATE, m, self._now_ns))
+        self._state_to_controller: Callable[[Any], None] = (
+            lambda m: self.controller.on_input(STATE, m, self._now_ns))
+        self._state_to_valve: Callable[[Any], None] = (
+            lambda m: self.valve.position(m.position_m))
+        self._roll_to_setpoint: Callable[[Any], None] = (
+            lambda m: self.setpoint.on_input(PRIMARY, m, self._now_ns))
+        self._setpoint_to_controller: Callable[[Any], None] = (
+            lambda m: self.controller.on_input(PRIMARY, m, self._now_ns))
         self._now_ns = 0
         self._applied: float | None = None
         self.valid_roll = True
@@ -209,17 +269,15 @@ class OfflineChain:
         self._sp_timer.run(now)
         self._ctrl_timer.run(now)
         frames, (lo, hi) = self._frames, self._range
+        q = self._queue
         for slot, h in enumerate((left_m, right_m)):
             if h is not None:
-                msg = _Msg(now, frames[slot], range=float32(h), min_range=lo, max_range=hi)
-                self._queue.append((self._to_estimator[slot], msg))
+                q.append((self._to_estimator[slot], _Range(now, frames[slot], float32(h), lo, hi)))
         if state is not None:
-            y, pa, pb = state
-            smsg = _Msg(now, "boom_cylinder", position_m=y, velocity_m_s=math.nan,
-                        pressure_a_pa=pa, pressure_b_pa=pb, load_pressure_pa=pa - pb)
-            self._queue.append((lambda m: self.setpoint.on_input(STATE, m, now), smsg))
-            self._queue.append((lambda m: self.controller.on_input(STATE, m, now), smsg))
-            self._queue.append((lambda m: self.valve.position(m.position_m), smsg))
+            smsg = _State(now, *state)
+            q.append((self._state_to_setpoint, smsg))
+            q.append((self._state_to_controller, smsg))
+            q.append((self._state_to_valve, smsg))
         self._drain()
         if self._applied is None and self.pairer.started:
             # the graph's plant waits; the estimator's pairing gives up on the silent sensor
@@ -251,23 +309,14 @@ class OfflineChain:
         s = self.estimator.step(t_ns, readings, self.positions_m, self._now_ns)
         self.valid_roll = s.valid
         self.roll_rad = s.roll_rad
-        roll = _Msg(t_ns, "boom", roll_rad=s.roll_rad, roll_rate_rad_s=s.roll_rate_rad_s,
-                    heights_m=s.heights_m, sensor_positions_m=self.positions_m,
-                    sensor_valid=s.sensor_used, sensor_status=s.sensor_status, valid=s.valid,
-                    held_for_s=s.held_for_s)
-        now = self._now_ns
-        self._queue.append((lambda m: self.setpoint.on_input(PRIMARY, m, now), roll))
+        self._queue.append((self._roll_to_setpoint, _Roll(t_ns, s, self.positions_m)))
 
     def _on_setpoint(self, out: SetpointOutput, repeat: bool) -> None:
         if repeat:
             return
         if out.event == "hold":
             self.stats.setpoint_holds += 1
-        sp = _Msg(out.stamp_ns, "boom_cylinder", position_m=out.position_m,
-                  velocity_m_s=out.velocity_m_s, acceleration_m_s2=out.acceleration_m_s2,
-                  jerk_m_s3=out.jerk_m_s3, valid=out.valid)
-        now = self._now_ns
-        self._queue.append((lambda m: self.controller.on_input(PRIMARY, m, now), sp))
+        self._queue.append((self._setpoint_to_controller, _Setpoint(out)))
 
     def _on_command(self, stamp_ns: int, command: Command, repeat: bool) -> None:
         if repeat:
