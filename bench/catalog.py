@@ -132,6 +132,11 @@ BENCHMARKS: tuple[Benchmark, ...] = (
             "batch_rtf_arc_field_rig": Target(
                 ">=", 500.0, unit="x real time", note="every real-rig effect on, N = 1000",
                 source="the rig issue: 1000 plants x 60 s of test 1 in 2 minutes"),
+            "batch_rtf_arc_field_rig_jobs": Target(
+                ">=", 500.0, unit="x real time",
+                note="every real-rig effect on, N = 1000, one process per core",
+                source="the rig issue: 1000 plants x 60 s of test 1 in 2 minutes on this "
+                       "2-core machine"),
         }),
     Benchmark(
         "graph", "bench.graph",

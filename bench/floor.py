@@ -43,6 +43,7 @@ import time
 from typing import Any
 
 from bench import stats
+from bench.domains import lock_given
 from bench.machine import ROOT, sleep_until_ns
 from bench.result import Record, parse, parser
 
@@ -263,9 +264,10 @@ def main(argv: list[str] | None = None) -> int:
                          "normal priority)")
     ap.add_argument("--ring-member", type=int, default=-1, help=argparse.SUPPRESS)
     args, argv = parse(ap, argv, {"duration_s": 1.0, "repeats": 1})
-    if args.ring_member >= 0:
+    if args.ring_member >= 0:  # a process of the ring: its parent holds the domain's lock
         _ring_member(args.ring_member, args.ring_size, args.duration_s)
         return 0
+    lock_given(args.domain_id, "bench.floor")
     if args.repeats < 1 or args.ring_size < 2:
         ap.error("--repeats must be >= 1 and --ring-size >= 2")
     _set_scheduling(args.cpus, args.sched_fifo)

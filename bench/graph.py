@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import itertools
 import os
 import subprocess
 import sys
@@ -36,6 +35,7 @@ from collections.abc import Callable
 from typing import Any
 
 from bench import stats
+from bench.domains import Domains
 from bench.floor import ring_floor, sleep_floor, timer_floor
 from bench.machine import ROOT
 from bench.result import Record, parse, parser
@@ -46,7 +46,7 @@ CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
 # ROS domains 20-39, one per run in turn: below the test slices (tests/domains.py, 100 and
 # up), so a benchmark and a test run on the same machine do not discover each other
-_dom = itertools.cycle(range(20, 40))
+_dom = Domains(range(20, 40))
 
 CASES = (("2khz_idle", "2 kHz, second core idle", 0.0005, False),
          ("2khz_busy", "2 kHz, second core busy", 0.0005, True),

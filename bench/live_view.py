@@ -58,7 +58,6 @@ timer start and the first spin it shows as a 150 ms stall in the first run with 
 from __future__ import annotations
 
 import argparse
-import itertools
 import os
 import re
 import signal
@@ -73,6 +72,7 @@ from typing import Any
 from rclpy.parameter import Parameter
 
 from bench import stats
+from bench.domains import Domains
 from bench.machine import ROOT, machine_busy, proc_cpu_s, proc_wakes
 from bench.result import Record, parse, parser
 from boom_bringup.ros_graph import Graph
@@ -80,7 +80,7 @@ from boom_ros_toolkit.ros_params import cpu_set, pin_to_cpus
 
 CONFIG = ROOT / "config"
 TC1 = str(ROOT / "scenarios" / "paper_tc1.yaml")
-_dom = itertools.cycle(range(60, 80))  # ROS domains 60-79: below the tests' 100 and up
+_dom = Domains(range(60, 80))  # ROS domains 60-79: below the tests' 100 and up
 
 
 def _start_view_process(domain_id: int, sources: str, rate_hz: float, rrd: Path,

@@ -45,6 +45,7 @@ from typing import Any
 import rclpy.publisher
 import yaml
 
+from bench.domains import lock_given
 from bench.machine import ROOT, load_avg, machine_busy, proc_cpu_s, proc_mem_mb
 from bench.result import Record, parse, parser
 from boom_ros_toolkit.ros_qos import PUBLISH_DEPTH
@@ -410,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--verbose", action="store_true",
                     help="progress every second, every second of the timeline, the logs")
     args, argv = parse(ap, argv, {"duration_s": 2.0, "repeats": 1})
+    lock_given(args.domain_id, "bench.record")
     if args.repeats < 1 or not args.duration_s > 0 or (args.bag and args.repeats > 1):
         ap.error("--repeats >= 1 (1 with --bag), --duration-s > 0")
     load = args.source == "load"

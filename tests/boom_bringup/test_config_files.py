@@ -108,3 +108,19 @@ def test_the_graph_picture_has_one_lane_per_topic_and_its_subscribers(tmp_path: 
     draw(GRAPH, out)
     # the README's picture is this one (python -m boom_bringup.graph_picture --out ...)
     assert out.read_bytes() == (ROOT / "docs" / "node_graph.svg").read_bytes()
+
+
+def test_the_graph_picture_replaces_a_file_only_with_force(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from boom_bringup.graph_picture import main
+
+    mine = tmp_path / "mine.svg"
+    mine.write_text("the user's own picture")
+    assert main(["--out", str(mine)]) == 2
+    assert "exists" in capsys.readouterr().err and mine.read_text() == "the user's own picture"
+    link = tmp_path / "link.svg"
+    link.symlink_to(mine)
+    assert main(["--out", str(link), "--force"]) == 2  # never through a link
+    assert mine.read_text() == "the user's own picture"
+    assert main(["--out", str(mine), "--force"]) == 0
+    assert mine.read_bytes().startswith(b"<?xml")

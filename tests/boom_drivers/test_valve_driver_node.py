@@ -290,7 +290,7 @@ def test_start_disabled_and_diagnostics(ctx: Context) -> None:
                           "watchdog_monotonic_trips": "0",
                           "soft_limit_blocks": "0", "commands": "3", "saturated": "0",
                           "non_finite": "0", "held_closed": "3", "authenticated": "False",
-                          "refused_command": "0", "refused_manual": "0"}
+                          "refused_command": "0", "refused_manual": "0", "refused_state": "0"}
         assert status.level == b"\x01"
         assert h.diags[-1].header.stamp == Time(sec=1, nanosec=400_000_000)
     finally:

@@ -71,9 +71,11 @@ def test_the_canopy_is_a_correlated_field_along_the_track_seen_through_the_footp
     r = 0.5 - _readings(m, 0.5, n)
     left, right = r[:, 0], r[:, 1]
     assert np.std(left) == pytest.approx(sigma, rel=0.15)
-    lag = round(corr / speed / DT)  # one correlation length
-    rho = np.corrcoef(left[:-lag], left[lag:])[0, 1]
-    assert rho == pytest.approx(math.exp(-1.0), abs=0.1)
+    # a quarter of the correlation length: its estimate from 480 such lengths scatters by
+    # about 0.03 (seeds 1-3: 0.75-0.80 per track); at a whole length it would scatter by 0.1
+    lag = round(0.25 * corr / speed / DT)
+    rho = np.mean([np.corrcoef(x[:-lag], x[lag:])[0, 1] for x in (left, right)])
+    assert rho == pytest.approx(math.exp(-0.25), abs=0.05)
     assert abs(np.corrcoef(left, right)[0, 1]) < 0.15  # each boom end its own track
     # the 0.3 m beam averages the field: less variance between neighbouring periods
     wide = _readings(_model(replace(spot, footprint_m=0.3), (sigma, corr, speed)), 0.5, 20_000)
@@ -92,22 +94,54 @@ def test_the_file_chooses_the_sensors_and_the_kind_fills_their_figures() -> None
     assert (own.height_sensor, own.height_target) == ("radar", "soil")
     assert own.height_noise_std_m == 0.01
     assert own.height_update_hz == HEIGHT_SENSOR_KINDS["radar"].update_hz
+    field = load_scenario(TC1, {"rig": {"preset": "field_rig"}}).sensors
+    assert (field.height_sensor, field.height_target) == ("ultrasonic", "canopy")
+    laser_field = load_scenario(TC1, {"rig": {"preset": "field_rig"},
+                                      "sensors": {"height_sensor": "laser"}}).sensors
+    assert (laser_field.height_sensor, laser_field.height_target) == ("laser", "canopy")
     with pytest.raises(ScenarioError, match=r"sensors\.height_sensor = 'sonar': must be one "
                                             r"of 'laser', 'ultrasonic', 'radar'"):
         load_scenario(TC1, {"sensors": {"height_sensor": "sonar"}})
 
 
-def test_slow_sensors_over_canopy_run_one_plant_at_a_time() -> None:
-    """The estimator's health checks act on a sensor that holds its reading between updates;
-    the batch path has none, so it refuses what it could not reproduce."""
-    sc = load_scenario(TC1, {"duration_s": 2.0, "metrics": {"window_s": 1.0}, "sensors": {
+def test_a_batch_of_slow_sensors_over_canopy_equals_its_single_runs() -> None:
+    """Each member its own canopy and lost echoes, drawn in blocks as the single run draws."""
+    sc = load_scenario(TC1, {"duration_s": 3.0, "metrics": {"window_s": 1.0}, "sensors": {
         "height_sensor": "ultrasonic", "height_target": "canopy"}})
-    with pytest.raises(ValueError, match="ultrasonic height sensors over canopy run one plant "
-                                         "at a time"):
-        run_batch(sc, "pi", [BatchMember(dict(sc.plant_scales), 3)])
-    a, b = (run_metrics(simulate(sc, "pi", seed=s), sc) for s in (3, 4))
+    members = [BatchMember(dict(sc.plant_scales), s) for s in (3, 4)]
+    rows = run_batch(sc, "pi", members)
+    singles = [run_metrics(simulate(sc, "pi", seed=m.seed), sc) for m in members]
+    for row, single in zip(rows, singles, strict=True):
+        for key in ("Me_deg", "Me_measured_deg", "mu_measured_deg", "max_load_N"):
+            assert row[key] == pytest.approx(single[key], rel=1e-9, abs=1e-12), key
+        assert row["chain_trip_s"] is None and not row["single_run"]
+    a, b = singles
     assert a["Me_measured_deg"] != b["Me_measured_deg"]  # each seed its own canopy
     assert a["Me_measured_deg"] > 0.05  # far from the laser's
+
+
+def test_the_estimator_is_set_for_the_sensors_it_reads() -> None:
+    """A 10 Hz sensor read every period holds its reading: with the lasers' settings the
+    estimator takes the steps for spikes and the holds for stuck sensors; with the
+    settings for the kind (update period, stuck time, noise) a working sensor stays OK."""
+    from boom_plant_sim.rig_presets import nominal_rig, truth_params
+    from boom_plant_sim.signals import input_signals
+    from boom_sim.chain import ChainParams
+    from boom_sim.simulate import ControlConfig, run_chain, sensor_chain_params
+
+    sc = load_scenario(TC1, {"duration_s": 2.0, "metrics": {"window_s": 1.0}, "sensors": {
+        "height_sensor": "ultrasonic", "height_target": "canopy"}})
+    est = sensor_chain_params(sc.sensors).estimator
+    assert (est["sensor_update_period_s"], est["stuck_time_s"]) == pytest.approx((0.1, 1.0))
+    assert est["height_noise_std_m"] == US.noise_std_m
+    params = truth_params(sc.plant_scales, nominal_rig(sc.rig))
+    not_ok = {}
+    for name, chain_params in (("kind", None), ("laser", ChainParams())):
+        _, chain = run_chain(input_signals(sc), params, "pi", ControlConfig(), sc.sensors, 3,
+                             lambda *a: None, chain_params=chain_params)
+        not_ok[name] = chain.stats.sensor_not_ok
+    assert not_ok["kind"] == 0
+    assert not_ok["laser"] >= 10
 
 
 def test_the_range_messages_say_what_the_sensor_is() -> None:

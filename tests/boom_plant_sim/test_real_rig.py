@@ -282,9 +282,11 @@ def test_a_batch_of_drawn_field_rig_plants_equals_its_single_runs(controller: st
 
 
 def test_lost_batch_members_are_lost_as_their_single_runs() -> None:
-    """On the nominal field rig the loop diverges: the batch's and the single run's rounding
-    (numpy against math) grow with it, so what must agree is the loss, when and why."""
-    sc = load_scenario(TC1, {"rig": {"preset": "field_rig"}, "duration_s": 4.0,
+    """With its mode at 1.5 Hz the paper's rig loses the boom under the ARC. Before it is lost
+    the roll estimator sees a jump no boom makes (SPIKE): from there the graph's chain and the
+    batch path part, so the batch runs those members again on their own, and every row is
+    the single run's."""
+    sc = load_scenario(TC1, {"rig": {"preset": "paper_rig"}, "duration_s": 4.0,
                              "metrics": {"window_s": 1.0}})
     members = [BatchMember(dict(sc.plant_scales), 5 + i, {**rig, "bending_frequency_hz": 1.5})
                for i, rig in enumerate(draw_rig(sc.rig, 2, seed=11))]
@@ -292,8 +294,11 @@ def test_lost_batch_members_are_lost_as_their_single_runs() -> None:
     for m, row in zip(members, rows, strict=True):
         single = _single(sc, "arc", m)
         assert row["lost"] and single["lost"]
-        assert row["lost_why"] == single["lost_why"]
-        assert row["lost_at_s"] == pytest.approx(single["lost_at_s"], abs=0.005)
+        assert (row["lost_why"], row["lost_at_s"]) == (single["lost_why"], single["lost_at_s"])
+        assert row["Me_deg"] == single["Me_deg"]
+        assert row["single_run"]
+        assert row["chain_trip_why"] == "height sensor not OK"
+        assert row["chain_trip_s"] < row["lost_at_s"]
 
 
 # ------------------------------------------------------------------ field recordings

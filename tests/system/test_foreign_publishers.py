@@ -4,14 +4,17 @@ The attacker is a node in a second rclpy Context (its own DDS participant, as an
 on the machine would be), without the link key. During paper test 1 it publishes, on every turn
 of the graph's executor, one seeded message on each valve-side topic: ``/boom/valve/command``,
 ``/boom/valve/manual`` (the operator's input in override) and ``/boom/valve/applied`` (what the
-simulated valve takes); it asks for the operator services and sets the safety parameters.
-Its messages are of four kinds (random.Random(SEED): the same ones on every run):
+simulated valve takes), and on each topic the command is computed from: ``/boom/roll``,
+``/boom/cylinder/setpoint`` and ``/boom/cylinder/state``; it asks for the operator services and
+sets the safety parameters. Its messages are of four kinds (random.Random(SEED): the same ones
+on every run), stamped as the last authentic message it saw on the topic:
 
-- untagged: an in-range voltage, enabled, sequence and tag 0 (what a plain ROS node sends);
+- untagged: an in-range value (voltage, roll, setpoint or stroke), valid, sequence and tag 0
+  (what a plain ROS node sends);
 - forged: random sequence and tag;
 - replayed: the last authentic message it saw on that topic (on ``/manual``, where none
   passes: the controller's last command), sent again unchanged;
-- tampered: the last authentic message with another voltage and its tag kept.
+- tampered: the last authentic message with another value and its tag kept.
 
 The graph's trace (roll and valve voltage of every period) must equal that of a clean run with
 the same observer subscribed, every attacker message must be refused, and the counts must show
@@ -32,7 +35,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from boom_bringup.ros_graph import Graph
-from boom_msgs.msg import ValveCommand
+from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
 from boom_ros_toolkit.ros_qos import SUBSCRIBE_QOS as RELIABLE
 from domains import domain_ids
 
@@ -41,7 +44,35 @@ CONFIG = ROOT / "config"
 TC1 = ROOT / "scenarios" / "paper_tc1.yaml"
 SEED = 20261222
 DURATION_S = 1.0
-TOPICS = ("/boom/valve/command", "/boom/valve/manual", "/boom/valve/applied")
+TOPICS: dict[str, Any] = {
+    "/boom/valve/command": ValveCommand, "/boom/valve/manual": ValveCommand,
+    "/boom/valve/applied": ValveCommand, "/boom/roll": RollEstimate,
+    "/boom/cylinder/setpoint": CylinderSetpoint, "/boom/cylinder/state": CylinderState}
+# per message type: the value the attacker sets, its range, and the frame the graph expects
+_VALUE = {ValveCommand: ("voltage_v", 9.9, ""), RollEstimate: ("roll_rad", 0.05, "boom"),
+          CylinderSetpoint: ("position_m", 0.05, "boom_cylinder"),
+          CylinderState: ("position_m", 0.05, "boom_cylinder")}
+
+
+def _fresh(kind: Any, value: float) -> Any:
+    """A plausible message of ``kind`` carrying ``value`` (valid, enabled), untagged."""
+    name, _, frame = _VALUE[kind]
+    msg = kind(**{name: value})
+    msg.header.frame_id = frame
+    if kind is ValveCommand:
+        msg.enabled = True
+    elif kind is RollEstimate:
+        msg.valid, msg.heights_m, msg.sensor_positions_m = True, [0.5, 0.5], [13.0, -13.0]
+        msg.sensor_valid, msg.sensor_status = [True, True], [0, 0]
+    elif kind is CylinderSetpoint:
+        msg.valid = True
+    else:
+        msg.pressure_a_pa = msg.pressure_b_pa = 5.0e6
+    return msg
+
+
+def _copy(msg: Any) -> Any:
+    return type(msg)(**{f: getattr(msg, f) for f in type(msg).get_fields_and_field_types()})
 _domains = domain_ids(119, 4)
 
 # (node, parameter, value the attacker asks for): each changes what the valve may do
@@ -58,6 +89,8 @@ SAFETY_SETS = (
     ("controller", "link_key_file", ""),
     ("controller", "use_sim_time", False),
     ("plant_sim", "link_key_file", ""),
+    ("roll_estimator", "link_key_file", ""),
+    ("setpoint", "link_key_file", ""),
 )
 
 
@@ -80,38 +113,41 @@ class Attacker:
         self.executor.add_node(self.node)
         self.rng = random.Random(SEED)
         self.publish = publish
-        self.seen: dict[str, ValveCommand | None] = dict.fromkeys(TOPICS)
+        self.seen: dict[str, Any] = dict.fromkeys(TOPICS)
         self.sent = dict.fromkeys(TOPICS, 0)
         self.last_period = -1
-        self.pubs = {t: self.node.create_publisher(ValveCommand, t, RELIABLE) for t in TOPICS}
-        for t in TOPICS:
-            self.node.create_subscription(ValveCommand, t, self._observer(t), RELIABLE)
+        self.pubs = {t: self.node.create_publisher(k, t, RELIABLE) for t, k in TOPICS.items()}
+        for t, k in TOPICS.items():
+            self.node.create_subscription(k, t, self._observer(t), RELIABLE)
 
     def _observer(self, topic: str) -> Any:
-        def take(msg: ValveCommand) -> None:
+        def take(msg: Any) -> None:
             if msg.tag != 0:  # an authentic message (the attacker's own carry no tag or
                 self.seen[topic] = msg  # a forged one, which are never re-sent as seen)
         return take
 
-    def _message(self, topic: str) -> ValveCommand | None:
+    def _message(self, topic: str) -> Any:
         rng = self.rng
         kind = rng.choice(("untagged", "forged", "replayed", "tampered"))
         # nothing authentic passes on /manual: there the attacker replays the controller's
         # command (a tag of another link)
-        seen = self.seen[topic] or self.seen["/boom/valve/command"]
+        seen = self.seen[topic] or (self.seen["/boom/valve/command"]
+                                    if topic == "/boom/valve/manual" else None)
         if kind in ("replayed", "tampered") and seen is None:
             kind = "untagged"
-        if kind == "untagged":
-            msg = ValveCommand(voltage_v=rng.uniform(-9.9, 9.9), enabled=True)
-        elif kind == "forged":
-            msg = ValveCommand(voltage_v=rng.uniform(-9.9, 9.9), enabled=True,
-                               sequence=rng.getrandbits(64), tag=rng.getrandbits(64))
+        name, limit, _ = _VALUE[TOPICS[topic]]
+        if kind in ("untagged", "forged"):
+            msg = _fresh(TOPICS[topic], rng.uniform(-limit, limit))
+            if seen is not None:
+                msg.header.stamp = seen.header.stamp
+            if kind == "forged":
+                msg.sequence, msg.tag = rng.getrandbits(64), rng.getrandbits(64)
         else:
-            assert seen is not None
-            msg = ValveCommand(header=seen.header, voltage_v=seen.voltage_v, enabled=True,
-                               saturated=seen.saturated, sequence=seen.sequence, tag=seen.tag)
+            msg = _copy(seen)
+            if TOPICS[topic] is ValveCommand:
+                msg.enabled = True
             if kind == "tampered":
-                msg.voltage_v = rng.uniform(-9.9, 9.9)
+                setattr(msg, name, rng.uniform(-limit, limit))
         return msg
 
     def turn(self, period: int) -> None:
@@ -200,6 +236,12 @@ def _run(publish: bool) -> dict[str, Any]:
             refused_command=driver.refused["command"],
             refused_manual=driver.refused["manual"],
             refused_applied=graph.plant.refused_applied,
+            refused_upstream={
+                "/boom/roll": [graph.nodes["setpoint"].links.counters["roll"]],
+                "/boom/cylinder/setpoint": [graph.nodes["controller"].links.counters["setpoint"]],
+                "/boom/cylinder/state": [graph.nodes["setpoint"].links.counters["state"],
+                                         graph.nodes["controller"].links.counters["state"],
+                                         driver.refused["state"]]},
             authenticated=driver.authenticated)
         return out
     finally:
@@ -226,8 +268,16 @@ def test_a_foreign_node_never_moves_the_valve() -> None:
     assert attacked["refused_applied"] >= 0.9 * sent["/boom/valve/applied"]
     assert cmd.bad_tag > 0 and cmd.replayed > 0  # the replays are caught by their sequence
     assert man.bad_tag == man.refused  # a command's tag is no tag of the manual link
+    # upstream: every receiver of the roll, the setpoint and the state refused them too, and
+    # took every authentic one
+    for topic, receivers in attacked["refused_upstream"].items():
+        for got, clean_got in zip(receivers, clean["refused_upstream"][topic], strict=True):
+            assert got.refused >= 0.9 * sent[topic], (topic, got)
+            assert got.accepted == clean_got.accepted >= periods, (topic, got)
+            assert got.bad_tag > 0 and got.replayed > 0, (topic, got)
     print(f"foreign messages sent {sent}; refused: command {cmd}, manual {man}, applied "
-          f"{attacked['refused_applied']}; parameter sets refused "
+          f"{attacked['refused_applied']}, upstream {attacked['refused_upstream']}; "
+          "parameter sets refused "
           f"{sum(not r.successful for r in attacked['sets'].values())} of "
           f"{len(attacked['sets'])}; valve trace equal to the clean run's over {periods} "
           f"periods")

@@ -41,6 +41,8 @@ MESSAGES: dict[str, dict[str, str]] = {
         "valid": "boolean",
         "sensor_status": "sequence<uint8>",
         "held_for_s": "double",
+        "sequence": "uint64",
+        "tag": "uint64",
     },
     "CylinderSetpoint": {
         "header": "std_msgs/Header",
@@ -49,6 +51,8 @@ MESSAGES: dict[str, dict[str, str]] = {
         "acceleration_m_s2": "double",
         "jerk_m_s3": "double",
         "valid": "boolean",
+        "sequence": "uint64",
+        "tag": "uint64",
     },
     "CylinderState": {
         "header": "std_msgs/Header",
@@ -57,6 +61,8 @@ MESSAGES: dict[str, dict[str, str]] = {
         "pressure_a_pa": "double",
         "pressure_b_pa": "double",
         "load_pressure_pa": "double",
+        "sequence": "uint64",
+        "tag": "uint64",
     },
     "ValveCommand": {
         "header": "std_msgs/Header",

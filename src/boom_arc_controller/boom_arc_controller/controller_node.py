@@ -54,7 +54,7 @@ from boom_arc_controller.input_guards import (
 )
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
-from boom_ros_toolkit.link_auth import sign_valve_command
+from boom_ros_toolkit.link_auth import InputLinks, sign_valve_command
 from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
 from boom_ros_toolkit.ros_messages import time_of_ns, valve_command_msg
 from boom_ros_toolkit.ros_params import (
@@ -94,7 +94,11 @@ class ControllerNode(Node):
         super().__init__("controller", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
-        self._sign = link_keys_or_destroy(self, SCHEMA, v).signer("valve_command")
+        keys = link_keys_or_destroy(self, SCHEMA, v)
+        self._sign = keys.signer("valve_command")
+        self.links = InputLinks(keys, {"setpoint": "cylinder_setpoint",
+                                       "state": "cylinder_state"}, self.get_logger().error)
+        """The setpoint and state inputs' link checks (their counts: ``links.counters``)."""
         self.gate = ControllerGate(v, ControllerStage(law_config(v), v["control_period_s"]),
                                    self._emit, on_good_period=self._good_period)
         self.pub_cmd = intra.create_publisher(self, ValveCommand, "/boom/valve/command",
@@ -210,7 +214,8 @@ class ControllerNode(Node):
             self.get_logger().warning(f"controller holds: {VALVE_NOT_APPLIED}")
 
     def _on_input(self, slot: int, msg: Any) -> None:
-        self.gate.on_input(slot, msg, self._time.now_ns())
+        if self.links.accept("setpoint" if slot == PRIMARY else "state", msg):
+            self.gate.on_input(slot, msg, self._time.now_ns())
         if self.gate.period_warning is not None:  # once: the counters go on
             self.get_logger().error(f"refused: {self.gate.period_warning}")
             self.gate.period_warning = None
@@ -286,6 +291,7 @@ class ControllerNode(Node):
         level, message, values = guard_report(g.hold, g.counters, g.time_jumps, {
             "periods": g.periods, "valve_not_applied": g.stage.valve_not_applied,
             "pairing_dropped": g.pairer.dropped})
+        self.links.report(values)
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: input guard", "boom_roll_controller", level, message,
             values))

@@ -47,9 +47,15 @@ from boom_arc_controller.setpoint_stage import SetpointGate, SetpointOutput, Set
 from boom_model.nominal_model import SuspensionModel
 from boom_msgs.msg import CylinderSetpoint, CylinderState, RollEstimate, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
+from boom_ros_toolkit.link_auth import InputLinks, sign_message, signed_again
 from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
 from boom_ros_toolkit.ros_messages import time_of_ns
-from boom_ros_toolkit.ros_params import declare_schema, diagnostics_message, run_node
+from boom_ros_toolkit.ros_params import (
+    declare_schema,
+    diagnostics_message,
+    link_keys_or_destroy,
+    run_node,
+)
 from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
 from boom_ros_toolkit.stamp_pairing import stamp_ns
@@ -73,6 +79,11 @@ class SetpointNode(Node):
         super().__init__("setpoint", **kwargs)
         self.values = declare_schema(self, SCHEMA, self._apply)
         v = self.values
+        keys = link_keys_or_destroy(self, SCHEMA, v)
+        self._sign = keys.signer("cylinder_setpoint")
+        self.links = InputLinks(keys, {"roll": "roll_estimate", "state": "cylinder_state"},
+                                self.get_logger().error)
+        """The roll and state inputs' link checks (their counts: ``links.counters``)."""
         self.gate = SetpointGate(v, SetpointStage(v["control_period_s"], *self._make(v)),
                                  self._emit, on_good_period=self._good_period)
         self.pub = ViewedPublisher(self, CylinderSetpoint, "/boom/cylinder/setpoint", PUBLISH_QOS,
@@ -145,7 +156,8 @@ class SetpointNode(Node):
         self.gate.on_applied(stamp_ns(msg), bool(msg.enabled))
 
     def _on_input(self, slot: int, msg: Any) -> None:
-        self.gate.on_input(slot, msg, self._time.now_ns())
+        if self.links.accept("roll" if slot == PRIMARY else "state", msg):
+            self.gate.on_input(slot, msg, self._time.now_ns())
         if self.gate.period_warning is not None:  # once: the counters go on
             self.get_logger().error(f"refused: {self.gate.period_warning}")
             self.gate.period_warning = None
@@ -157,6 +169,7 @@ class SetpointNode(Node):
     def _emit(self, sp: SetpointOutput, repeat: bool) -> None:
         """Publish the gate's answer (``repeat``: the cached message again)."""
         if repeat:
+            self._out = signed_again(self._sign, self._out)
             self.pub.publish(self._out)
             return
         # a new message each period: one on the in-process bus is shared with its
@@ -168,6 +181,7 @@ class SetpointNode(Node):
         out.acceleration_m_s2 = sp.acceleration_m_s2
         out.jerk_m_s3 = sp.jerk_m_s3
         out.valid = sp.valid
+        sign_message(self._sign, out)
         self.pub.publish(out)
         if sp.event == "hold":
             self.get_logger().warning(f"setpoint holds: {self.gate.hold.reason}")
@@ -183,6 +197,7 @@ class SetpointNode(Node):
         level, message, values = guard_report(g.hold, g.counters, g.time_jumps, {
             "periods": g.periods, "valve_driven": g.engaged,
             "pairing_dropped": g.pairer.dropped})
+        self.links.report(values)
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: input guard", "boom_roll_setpoint", level, message,
             values))

@@ -5,6 +5,7 @@ from __future__ import annotations
 from boom_arc_controller.setpoint import SetpointConfig
 from boom_model.nominal_model import SuspensionModel
 from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.link_auth import KEY_FILE_PARAM
 from boom_ros_toolkit.schema import Param, Schema
 
 __all__ = ["SCHEMA"]
@@ -49,5 +50,6 @@ SCHEMA = Schema(
         Param("diagnostics_every_periods", 2000, "publish /diagnostics every N periods (and at "
               "every hold or re-engage)", min=1, max=1_000_000_000),
         view_rate_param("the setpoint"),
+        KEY_FILE_PARAM,
     ),
 )

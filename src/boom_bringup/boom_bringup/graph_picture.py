@@ -1,6 +1,6 @@
 """The picture of the node graph, drawn from the node registry's topic table (no ROS).
 
-    .venv/bin/python -m boom_bringup.graph_picture --out docs/node_graph.svg
+    .venv/bin/python -m boom_bringup.graph_picture --out docs/node_graph.svg --force
 
 One box per node of a simulated run (boom_bringup.registry.GRAPH), one lane per topic from the
 node that publishes it to each that subscribes it, labelled with the topic. ``/clock`` (the
@@ -106,15 +106,22 @@ def draw(nodes: Sequence[NodeSpec], path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``--out FILE`` (.svg or .png)."""
+    """Command line: ``--out FILE`` (.svg or .png; an existing file only with ``--force``)."""
     ap = argparse.ArgumentParser(prog="python -m boom_bringup.graph_picture",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="the picture file (.svg or .png)")
+    ap.add_argument("--force", action="store_true", help="replace the file if it exists")
     args = ap.parse_args(argv)
     out = Path(args.out)
     if out.suffix not in (".svg", ".png"):
         print(f"graph_picture: error: --out {args.out!r}: must end in .svg or .png",
               file=sys.stderr)
+        return 2
+    if (out.exists() or out.is_symlink()) and not (args.force and out.is_file()
+                                                   and not out.is_symlink()):
+        what = "exists" if out.is_file() and not out.is_symlink() else "is not a regular file"
+        print(f"graph_picture: error: --out {args.out!r} {what}; allowed: a new file, or an "
+              "existing regular file with --force", file=sys.stderr)
         return 2
     nodes = list(registry.GRAPH)
     draw(nodes, out)

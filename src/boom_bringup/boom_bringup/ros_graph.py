@@ -136,8 +136,9 @@ SIM_CLOCK_NODES = ("roll_estimator", "setpoint", "controller", "controller_stand
                    "valve_driver", "command_mux")
 """The nodes a simulated run puts on plant_sim's /clock (the shipped config files are the
 sprayer's, on its own clock)."""
-KEYED_NODES = ("controller", "controller_standby", "command_mux", "valve_driver", "plant_sim")
-"""The nodes on the authenticated valve links (boom_ros_toolkit.link_auth)."""
+KEYED_NODES = ("roll_estimator", "setpoint", "controller", "controller_standby", "command_mux",
+               "valve_driver", "plant_sim")
+"""The nodes on the authenticated links to the valve (boom_ros_toolkit.link_auth)."""
 LOCKSTEP_MONOTONIC_MARGIN_S = 1.0
 """In lockstep the valve's monotonic command deadline lies this far beyond the longest wall
 time the chain may go without a command while the plant still runs (`lockstep_monotonic_s`)."""
@@ -276,14 +277,27 @@ def with_control_period(config_dir: Path, overrides: dict[str, dict[str, Any]]
     return out
 
 
-def _plant_overrides(
+def _scenario_overrides(
     scenario: str, duration_s: float | None, metrics_out: str, mode: str
-) -> dict[str, Any]:
-    out: dict[str, Any] = {"scenario": str(find_scenario(scenario).resolve()),
-                           "metrics_out": metrics_out,
-                           "mode": mode}
+) -> dict[str, dict[str, Any]]:
+    """plant_sim's scenario, and the roll estimator's settings for the scenario's sensors.
+
+    Height sensors slower than the control rate get the estimator parameters
+    `boom_plant_sim.height_sensors.estimator_parameters` gives them (the offline chain
+    uses the same, boom_sim.simulate.sensor_chain_params); extra parameters override them.
+    """
+    from boom_plant_sim.height_sensors import estimator_parameters
+    from boom_plant_sim.scenario import load_scenario
+
+    path = find_scenario(scenario).resolve()
+    plant: dict[str, Any] = {"scenario": str(path), "metrics_out": metrics_out, "mode": mode}
     if duration_s is not None:
-        out["duration_s"] = float(duration_s)
+        plant["duration_s"] = float(duration_s)
+    sensors = load_scenario(path).sensors
+    out = {"plant_sim": plant}
+    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m)
+    if est:
+        out["roll_estimator"] = est
     return out
 
 
@@ -430,8 +444,8 @@ def run_in_process(
     (e.g. ``{"bag": "runs/r1"}``) to record the run, None for no recording.
     """
     graph = Graph(config_dir, _merge({"controller": {"controller": controller},
-                                      "plant_sim": _plant_overrides(scenario, duration_s,
-                                                                    metrics_out, mode)},
+                                      **_scenario_overrides(scenario, duration_s,
+                                                            metrics_out, mode)},
                                      extra_params), domain_id, recorder=record,
                   standby=standby, intra_process=intra_process)
     try:
@@ -563,7 +577,7 @@ def run_in_processes(
         out = metrics_out or str(Path(tmp) / "metrics.json")
         extra = simulated_run(config_dir, with_control_period(config_dir, _merge(
             {"controller": {"controller": controller},
-             "plant_sim": _plant_overrides(scenario, duration_s, out, mode)}, extra_params)),
+             **_scenario_overrides(scenario, duration_s, out, mode)}, extra_params)),
             run_key(Path(tmp)))
         procs: dict[str, subprocess.Popen[bytes]] = {}
         nodes = list(GRAPH_NODES)

@@ -33,6 +33,11 @@ cylinder_sensor:
     # message in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time; sent
     # only while subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
+    # The installation's key file of the authenticated valve links (docs/SECURITY.md; make one with
+    # `boom-params keygen PATH`, mode 0600); '' = links without a key: commands are taken from any
+    # node on the domain, which the node reports at start and in its diagnostics (boom_graph always
+    # gives its nodes a key).
+    link_key_file: ""  # read-only
     # the sensor's readings are stamped with the computer's clock (a driver of real hardware;
     # plant_sim stands in for it in simulation).
     use_sim_time: false

@@ -48,6 +48,10 @@ roll_estimator:
     # Within stuck_band_m of one value for longer than this: STUCK; 0 = off (needed for a noise-free
     # sensor; docs/SAFETY.md).
     stuck_time_s: 0.1  # [s], in [0, 100]
+    # Interval between the height sensors' new readings when they update more slowly than they are
+    # read (an output held between updates: 0.1 s for 10 Hz ultrasonic sensors); the spike test
+    # gives a jump at least this long to build up. 0: a new reading every period (the lasers).
+    sensor_update_period_s: 0.0  # [s], in [0, 10]
     # Band of 'the same value' for STUCK, and the quantisation allowance of the spike test (one 0.1
     # mm step of the simulated laser).
     stuck_band_m: 0.0001  # [m], in [0, 0.1]
@@ -62,5 +66,10 @@ roll_estimator:
     # Wall time a period waits for a silent sensor before it completes without it (must stay below
     # plant_sim's lockstep_timeout_s, 1 s).
     pairing_timeout_s: 0.25  # [s], in [0.001, 10]
+    # The installation's key file of the authenticated valve links (docs/SECURITY.md; make one with
+    # `boom-params keygen PATH`, mode 0600); '' = links without a key: commands are taken from any
+    # node on the domain, which the node reports at start and in its diagnostics (boom_graph always
+    # gives its nodes a key).
+    link_key_file: ""  # read-only
     # the sprayer's clock; boom_graph sets true for a simulated run (plant_sim publishes /clock).
     use_sim_time: false

@@ -37,5 +37,10 @@ setpoint:
     # in each 1/rate interval of stamp time, sent in batches of 0.2 s of stamp time; sent only while
     # subscribed; 0 = none; docs/LIVE_VIEW.md).
     view_rate_hz: 50.0  # [Hz], in [0, 1000]
+    # The installation's key file of the authenticated valve links (docs/SECURITY.md; make one with
+    # `boom-params keygen PATH`, mode 0600); '' = links without a key: commands are taken from any
+    # node on the domain, which the node reports at start and in its diagnostics (boom_graph always
+    # gives its nodes a key).
+    link_key_file: ""  # read-only
     # the sprayer's clock; boom_graph sets true for a simulated run (plant_sim publishes /clock).
     use_sim_time: false

@@ -19,7 +19,8 @@ from boom_drivers.cylinder_sensor_params import SCHEMA, sim_reading
 from boom_drivers.ros_polled_sensor import PolledSensorNode
 from boom_drivers.sensor_backends import open_cylinder_backend
 from boom_msgs.msg import CylinderState
-from boom_ros_toolkit.ros_params import run_node
+from boom_ros_toolkit.link_auth import sign_message
+from boom_ros_toolkit.ros_params import link_keys_or_destroy, run_node
 from boom_ros_toolkit.ros_qos import PUBLISH_QOS
 from boom_ros_toolkit.ros_view import ViewedPublisher
 
@@ -38,6 +39,7 @@ class CylinderSensorNode(PolledSensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("cylinder_sensor", SCHEMA, **kwargs)
+        self._sign = link_keys_or_destroy(self, SCHEMA, self.values).signer("cylinder_state")
         self._pub = ViewedPublisher(self, CylinderState, self.values["topic"], PUBLISH_QOS,
                                     self.values["view_rate_hz"])
 
@@ -65,6 +67,7 @@ class CylinderSensorNode(PolledSensorNode):
         m.pressure_a_pa = r.pressure_a_pa
         m.pressure_b_pa = r.pressure_b_pa
         m.load_pressure_pa = r.pressure_a_pa - r.pressure_b_pa
+        sign_message(self._sign, m)
         self._pub.publish(m)
         return True
 

@@ -6,6 +6,7 @@ from typing import Any
 
 from boom_drivers.sensor_backends import CYLINDER_BACKENDS, CylinderReading
 from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.link_auth import KEY_FILE_PARAM
 from boom_ros_toolkit.schema import Param, Schema, valid_topic_names
 
 __all__ = ["SCHEMA", "sim_reading"]
@@ -38,6 +39,7 @@ SCHEMA = Schema(
         Param("diagnostics_every_polls", 2000, "Publish a DiagnosticStatus every N polls",
               min=1, max=1_000_000_000),
         view_rate_param("the cylinder state"),
+        KEY_FILE_PARAM,
     ),
     cross_checks=(valid_topic_names("topic"),),
 )

@@ -59,7 +59,7 @@ from boom_drivers.valve_driver_params import SCHEMA
 from boom_drivers.valve_logic import Decision, ValveCounters, ValveLogic, diagnostic_status
 from boom_msgs.msg import CylinderState, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
-from boom_ros_toolkit.link_auth import LinkCounters, sign_valve_command, verify_valve_command
+from boom_ros_toolkit.link_auth import InputLinks, LinkCounters, sign_valve_command
 from boom_ros_toolkit.ros_clock import now_ns_of
 from boom_ros_toolkit.ros_lifecycle import guard_change_state
 from boom_ros_toolkit.ros_messages import valve_command_msg
@@ -94,13 +94,10 @@ class ValveDriverNode(LifecycleNode):
         v = self.values
         keys = link_keys_or_destroy(self, SCHEMA, v)
         self.authenticated = keys.authenticated
-        self._verify_command = keys.verifier("valve_command")
-        self._verify_manual = keys.verifier("valve_manual")
         self._sign_applied = keys.signer("valve_applied")
-        self.refused = {
-            what: verifier.counters if verifier is not None else LinkCounters()
-            for what, verifier in (("command", self._verify_command),
-                                   ("manual", self._verify_manual))}
+        self.links = InputLinks(keys, {"command": "valve_command", "manual": "valve_manual",
+                                       "state": "cylinder_state"}, self.get_logger().error)
+        self.refused: dict[str, LinkCounters] = self.links.counters
         """Messages taken and refused by the link check, per input (bad tag, replayed,
         stale); all zero without a key."""
         # the watchdog's clock: simulated time with use_sim_time, else the monotonic clock
@@ -276,18 +273,8 @@ class ValveDriverNode(LifecycleNode):
         self._report(stamp, d.mode, force=trips != self._trips_reported)  # a trip: at once
         self._trips_reported = trips
 
-    def _refuse(self, what: str, msg: ValveCommand, why: str) -> None:
-        """Count and drop a message that failed the link check; say so at 1, 10, 100, ..."""
-        n = self.refused[what].refused
-        if str(n).rstrip("0") == "1":  # the 1st, 10th, 100th, ...
-            self.get_logger().error(
-                f"refused {what} message #{n} (sequence {msg.sequence}): {why}; only the "
-                f"holder of the link key drives the valve (docs/SECURITY.md)")
-
     def _on_command(self, cmd: ValveCommand) -> None:
-        why = verify_valve_command(self._verify_command, cmd)
-        if why is not None:
-            self._refuse("command", cmd, why)
+        if not self.links.accept("command", cmd):
             return
         stamp = cmd.header.stamp
         d = self.logic.command(cmd.voltage_v, cmd.enabled, self._now_ns(), time.monotonic_ns())
@@ -335,14 +322,13 @@ class ValveDriverNode(LifecycleNode):
         self._drive(now.to_msg(), d)
 
     def _on_manual(self, msg: ValveCommand) -> None:
-        why = verify_valve_command(self._verify_manual, msg)
-        if why is not None:
-            self._refuse("manual", msg, why)
+        if not self.links.accept("manual", msg):
             return
         self.logic.manual(msg.voltage_v, msg.enabled, self._now_ns())
 
     def _on_state(self, msg: CylinderState) -> None:
-        self.logic.position(msg.position_m)
+        if self.links.accept("state", msg):
+            self.logic.position(msg.position_m)
 
     def _report(self, stamp: Time, mode: str, force: bool = False) -> None:
         c = self.output.counters
@@ -353,8 +339,7 @@ class ValveDriverNode(LifecycleNode):
         window = c.since(self._window_start)
         level, message, values = diagnostic_status(self.logic, window, mode, self.state)
         values["authenticated"] = self.authenticated
-        for what, counts in self.refused.items():
-            values[f"refused_{what}"] = counts.refused
+        self.links.report(values)
         self._pub_diag.publish(diagnostics_message(
             stamp, f"{self.get_name()}: valve output", "boom_roll_valve", level, message,
             values))

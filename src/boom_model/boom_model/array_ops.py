@@ -24,6 +24,8 @@ class Ops:
 
     sqrt: Callable[[Any], Any]
     exp: Callable[[Any], Any]
+    log: Callable[[Any], Any]
+    """Natural logarithm (of positive values)."""
     tanh: Callable[[Any], Any]
     atan: Callable[[Any], Any]
     maximum: Callable[[Any, Any], Any]
@@ -53,6 +55,7 @@ def _array_sgn(x: Any) -> Any:
 SCALAR_OPS = Ops(
     sqrt=math.sqrt,
     exp=math.exp,
+    log=math.log,
     tanh=math.tanh,
     atan=math.atan,
     maximum=max,
@@ -67,6 +70,7 @@ SCALAR_OPS = Ops(
 ARRAY_OPS = Ops(
     sqrt=np.sqrt,
     exp=np.exp,
+    log=np.log,
     tanh=np.tanh,
     atan=np.arctan,
     maximum=np.maximum,

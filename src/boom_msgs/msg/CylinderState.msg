@@ -13,3 +13,10 @@ float64 pressure_a_pa
 float64 pressure_b_pa
 # Load pressure p_A - p_B of the double-rod cylinder [Pa].
 float64 load_pressure_pa
+
+# Link authentication (docs/SECURITY.md, boom_ros_toolkit.link_auth): the sender's sequence
+# (its monotonic clock in ns, strictly increasing) and the 64-bit keyed BLAKE2b MAC, keyed
+# with the installation's key, over the link's name, the sequence, header.stamp and every field
+# above. Both 0 on a link without a key.
+uint64 sequence
+uint64 tag

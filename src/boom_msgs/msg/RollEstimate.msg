@@ -31,3 +31,10 @@ uint8 SENSOR_INVALID = 6            # malformed: wrong frame id, stamp in the fu
 
 # Time for which roll_rad has been held at the last good value [s]; 0 when fresh.
 float64 held_for_s
+
+# Link authentication (docs/SECURITY.md, boom_ros_toolkit.link_auth): the sender's sequence
+# (its monotonic clock in ns, strictly increasing) and the 64-bit keyed BLAKE2b MAC, keyed
+# with the installation's key, over the link's name, the sequence, header.stamp and every field
+# above. Both 0 on a link without a key.
+uint64 sequence
+uint64 tag

@@ -9,7 +9,7 @@ bool saturated
 bool enabled
 
 # Link authentication (docs/SECURITY.md, boom_ros_toolkit.link_auth): the sender's sequence
-# (its monotonic clock in ns, strictly increasing) and the first 64 bits of HMAC-SHA256, keyed
+# (its monotonic clock in ns, strictly increasing) and the 64-bit keyed BLAKE2b MAC, keyed
 # with the installation's key, over the link's name, the sequence, header.stamp and the three
 # fields above. Both 0 on a link without a key.
 uint64 sequence

@@ -4,12 +4,13 @@ A reading of a boom-end height sensor, period by period (floats or numpy arrays 
 
     target    d = geometric distance (+ bending deflection) − c_seen   (c_seen: the canopy
               top's departure from its mean plane, the target; 0 over soil)
-    canopy    c_k = φ c_(k-1) + σ_c √(1 − φ²) w_k,  φ = exp(−v dt / L_c)  (exponentially
-              correlated along the track at ground speed v; each boom end its own track)
-    footprint c_seen += (v dt / F) (c − c_seen)   (the beam averages the canopy over F)
+    canopy    c_j = φ c_(j-1) + σ_c √(1 − φ²) w_j,  φ = exp(−Δx / L_c)  (exponentially
+              correlated along the track, on a grid of Δx ≈ CANOPY_STEP_M passed at ground
+              speed v; each boom end its own track)
+    footprint c_seen += (Δx / F) (c − c_seen)   (the beam averages the canopy over F)
     response  y += a (d − y),  a = 1 − exp(−dt / τ)   (the sensor's output filter)
     update    every round(f_ctrl / f_upd) periods a new reading y + σ n, quantised; a dropped
-              echo (probability p per reading) repeats the last reading
+              echo (probability p per reading, its own generator) repeats the last reading
 
 The laser on soil with every figure 0 is the paper's sensor: the rig takes its reading
 straight from the geometry, as before any of this existed (bit for bit).
@@ -28,9 +29,18 @@ from boom_plant_sim.sensor_models import (
     LASER_FIELD_OF_VIEW_RAD,
     LASER_MAX_RANGE_M,
     LASER_MIN_RANGE_M,
+    NOISE_BLOCK,
 )
 
-__all__ = ["HEIGHT_SENSOR_KINDS", "HEIGHT_TARGETS", "HeightSensorKind", "HeightSensorModel"]
+__all__ = [
+    "CANOPY_STEP_M",
+    "HEIGHT_SENSOR_KINDS",
+    "HEIGHT_TARGETS",
+    "STUCK_READINGS",
+    "HeightSensorKind",
+    "HeightSensorModel",
+    "estimator_parameters",
+]
 
 HEIGHT_TARGETS: Final = ("soil", "canopy")
 
@@ -81,6 +91,35 @@ HEIGHT_SENSOR_KINDS: Final = MappingProxyType({
 })
 
 
+CANOPY_STEP_M = 0.01
+"""Grid of the canopy field along the track, m: the field and the footprint's average move on
+every this far (about 7 periods at 3 m/s and 0.5 ms), 30 times finer than the ultrasonic's
+0.3 m footprint and 500 times finer than the field's correlation length."""
+
+STUCK_READINGS = 10
+"""The roll estimator's stuck time, in readings, for a sensor slower than the control rate. A
+reading repeats when its echo is lost (the kinds' dropout probabilities, at most 2 %) or when
+a new one lands in the 0.1 mm stuck band of the last (about 3 % at the ultrasonic's 2 mm
+noise): about 5 % per reading, so ten in a row come about 5e-12 per reading, once in
+several thousand years of 10 Hz readings; a sensor that really sticks is caught after 1 s
+(ultrasonic) or 0.5 s (radar)."""
+
+
+def estimator_parameters(update_hz: float, noise_std_m: float) -> dict[str, float]:
+    """The roll_estimator parameters for height sensors of this update rate and noise.
+
+    Sensors read every period (``update_hz`` 0, the lasers) keep the node's defaults ({}); a
+    slower sensor holds its output between updates, so the estimator is told the update
+    period (the spike test's shortest Δt), the stuck time is ``STUCK_READINGS`` readings and
+    the noise σ is the sensor's.
+    """
+    if update_hz <= 0.0:
+        return {}
+    period = 1.0 / update_hz
+    return {"sensor_update_period_s": period, "stuck_time_s": STUCK_READINGS * period,
+            "height_noise_std_m": noise_std_m}
+
+
 class HeightSensorModel:
     """Both boom-end sensors of one kind over a soil or canopy target, for one or N runs.
 
@@ -98,17 +137,22 @@ class HeightSensorModel:
 
     def __init__(self, kind: HeightSensorKind, dt_s: float, quantization_m: float,
                  canopy: tuple[float, float, float] | None, rngs: list[np.random.Generator],
-                 zeros: Any, start_m: tuple[Any, Any]) -> None:
+                 zeros: Any, start_m: tuple[Any, Any],
+                 dropout_rngs: list[np.random.Generator] | None = None) -> None:
         self.kind = kind
         self._q = quantization_m
         self._every = max(1, round(1.0 / (kind.update_hz * dt_s))) if kind.update_hz > 0 else 1
         self._a = 1.0 - math.exp(-dt_s / kind.response_s) if kind.response_s > 0 else 1.0
         self._rngs = rngs
+        self._drop_rngs = rngs if dropout_rngs is None else dropout_rngs
         self._batch = not isinstance(zeros, float)
         self._canopy = canopy
+        self._c_every = 1
         if canopy is not None:
             sigma, corr, speed = canopy
-            step = speed * dt_s
+            per = speed * dt_s
+            self._c_every = max(1, round(CANOPY_STEP_M / per)) if per > 0 else 1
+            step = per * self._c_every
             self._phi = math.exp(-step / corr)
             self._c_step = sigma * math.sqrt(1.0 - self._phi**2)
             self._fp = min(1.0, step / kind.footprint_m) if kind.footprint_m > 0 else 1.0
@@ -118,6 +162,8 @@ class HeightSensorModel:
         self._y = [zeros + start_m[0] - self._canopy_now(0),
                    zeros + start_m[1] - self._canopy_now(1)]
         self._last = [zeros + float("nan"), zeros + float("nan")]
+        self._w: Any = None
+        self._u: Any = None
 
     def _normal(self, n: int) -> Any:
         """N standard normals per run: shape (n,) for one run, (n, N) for a batch."""
@@ -125,10 +171,18 @@ class HeightSensorModel:
             return self._rngs[0].standard_normal(n)
         return np.stack([g.standard_normal(n) for g in self._rngs], axis=1)
 
-    def _uniform(self, n: int) -> Any:
+    def _block(self, rngs: list[np.random.Generator], normal: bool) -> Any:
+        """The next NOISE_BLOCK pairs of draws of every run, each from its own generator.
+
+        A list of [left, right] pairs for one run; for a batch a (NOISE_BLOCK, 2, N) array
+        whose row [j][i] is one contiguous array over the runs. Each run draws its block on
+        its own, so a run and the same run inside a batch see the same numbers.
+        """
+        shape = (NOISE_BLOCK, 2)
+        blocks = [g.standard_normal(shape) if normal else g.random(shape) for g in rngs]
         if not self._batch:
-            return self._rngs[0].random(n)
-        return np.stack([g.random(n) for g in self._rngs], axis=1)
+            return blocks[0].tolist()
+        return np.stack(blocks, axis=2)
 
     def _canopy_now(self, i: int) -> Any:
         if self._canopy is None:
@@ -137,8 +191,11 @@ class HeightSensorModel:
 
     def read(self, k: int, d_left_m: Any, d_right_m: Any, noise: tuple[Any, Any]) -> list[Any]:
         """The two readings of period k from the geometric distances and the period's noise."""
-        if self._canopy is not None:
-            w = self._normal(2)
+        if self._canopy is not None and k % self._c_every == 0:
+            j = (k // self._c_every) % NOISE_BLOCK
+            if j == 0:
+                self._w = self._block(self._rngs, True)
+            w = self._w[j]
             for i in (0, 1):
                 self._c[i] = self._phi * self._c[i] + self._c_step * w[i]
                 self._seen[i] = self._seen[i] + self._fp * (self._c[i] - self._seen[i])
@@ -146,15 +203,22 @@ class HeightSensorModel:
         for i, d in enumerate((d_left_m, d_right_m)):
             self._y[i] = self._y[i] + a * (d - self._canopy_now(i) - self._y[i])
         if k % self._every == 0:
-            lost = self._uniform(2) < self.kind.dropout_probability
+            p_lost = self.kind.dropout_probability
             q = self._q
+            if p_lost > 0.0:
+                j = (k // self._every) % NOISE_BLOCK
+                if j == 0:
+                    self._u = self._block(self._drop_rngs, False)
+                u = self._u[j]
             for i in (0, 1):
                 fresh = np.rint((self._y[i] + self.kind.noise_std_m * noise[i]) / q) * q
                 if not self._batch:
                     fresh = float(fresh)
-                    if not (lost[i] and self._last[i] == self._last[i]):
+                    if not (p_lost > 0.0 and u[i] < p_lost and self._last[i] == self._last[i]):
                         self._last[i] = fresh
-                else:
-                    keep = lost[i] & np.isfinite(self._last[i])
+                elif p_lost > 0.0:
+                    keep = (u[i] < p_lost) & np.isfinite(self._last[i])
                     self._last[i] = np.where(keep, self._last[i], fresh)
+                else:
+                    self._last[i] = fresh
         return [self._last[0], self._last[1]]

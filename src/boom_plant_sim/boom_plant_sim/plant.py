@@ -249,7 +249,7 @@ def make_step(params: Any, ops: Ops, dt_s: float) -> StepFn:
         A function returning the new state list.
     """
     p = params
-    sqrt, exp, tanh, select = ops.sqrt, ops.exp, ops.tanh, ops.select
+    sqrt, exp, log, tanh, select = ops.sqrt, ops.exp, ops.log, ops.tanh, ops.select
     maximum, minimum = ops.maximum, ops.minimum
     area = p.area_m2
     ps, pr = p.supply_pressure_pa, p.return_pressure_pa
@@ -302,8 +302,9 @@ def make_step(params: Any, ops: Ops, dt_s: float) -> StepFn:
         qa = kx * da / sqrt(sqrt(da * da + plam2))
         qb = kx * db / sqrt(sqrt(db * db + plam2))
         # chambers, entrained-air bulk modulus
-        beta_a = beta_oil / (1.0 + air_coef * maximum(pa + 1.0e5, 1.0e4) ** air_exp)
-        beta_b = beta_oil / (1.0 + air_coef * maximum(pb + 1.0e5, 1.0e4) ** air_exp)
+        # p^e as exp(e ln p): the same value, half the time of numpy's power on arrays
+        beta_a = beta_oil / (1.0 + air_coef * exp(air_exp * log(maximum(pa + 1.0e5, 1.0e4))))
+        beta_b = beta_oil / (1.0 + air_coef * exp(air_exp * log(maximum(pb + 1.0e5, 1.0e4))))
         ay = area * y
         av = area * v
         q_leak = c_t * (pa - pb)

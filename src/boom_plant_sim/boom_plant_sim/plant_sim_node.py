@@ -53,7 +53,7 @@ from boom_plant_sim.scenario_files import find_scenario
 from boom_plant_sim.sensor_models import SensorLayout
 from boom_plant_sim.signals import input_signals
 from boom_ros_toolkit import ros_intra as intra
-from boom_ros_toolkit.link_auth import verify_valve_command
+from boom_ros_toolkit.link_auth import sign_message, signed_again, verify_valve_command
 from boom_ros_toolkit.ros_messages import time_of_ns
 from boom_ros_toolkit.ros_params import (
     STOP_DEADLINE_S,
@@ -129,8 +129,10 @@ class PlantSimNode(Node):
         self.values = declare_schema(self, SCHEMA, self._apply)
         # the simulated valve takes what the valve driver applied, and only that: with a key,
         # an applied message from anyone else is dropped (docs/SECURITY.md)
-        self._verify_applied = link_keys_or_destroy(self, SCHEMA, self.values).verifier(
-            "valve_applied")
+        keys = link_keys_or_destroy(self, SCHEMA, self.values)
+        self._verify_applied = keys.verifier("valve_applied")
+        # it stands in for the cylinder sensor's driver, which signs the cylinder state
+        self._sign_state = keys.signer("cylinder_state")
         self.refused_applied = 0
         """Applied messages dropped by the link check."""
         v = self.values
@@ -248,6 +250,7 @@ class PlantSimNode(Node):
         state.pressure_a_pa = m.pressure_a_meas_pa
         state.pressure_b_pa = m.pressure_b_meas_pa
         state.load_pressure_pa = m.pressure_a_meas_pa - m.pressure_b_meas_pa
+        sign_message(self._sign_state, state)
         if m.state_sent:  # stop_state: the cylinder state stops
             self.pub_state.publish(state)
         if m.k % self.values["platform_every"] == 0:
@@ -291,6 +294,8 @@ class PlantSimNode(Node):
         if m is None or m.right_sent:
             self.pub_right.publish(right)
         if m is None or m.state_sent:
+            state = signed_again(self._sign_state, state)
+            self._msgs = (clock, left, right, state)
             self.pub_state.publish(state)
         self.republished += 1
         self._wait.sent(time.perf_counter())

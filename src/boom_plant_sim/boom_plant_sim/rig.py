@@ -30,8 +30,9 @@ __all__ = ["RigSample", "SimulatedRig"]
 
 
 HEIGHT_SEED_TAG = 0x484549
-"""The height sensors' canopy and dropout draws: a generator per run seeded [seed, this tag],
-so the noise block of every other sensor is the same with or without them."""
+"""The height sensors' canopy and dropout draws: generators per run seeded [seed, this tag]
+(the canopy) and [seed, this tag, 1] (the lost echoes), so the noise block of every other
+sensor is the same with or without them."""
 
 
 def _height_model(sensors: SensorConfig, signals: InputSignals, layout: SensorLayout,
@@ -47,8 +48,9 @@ def _height_model(sensors: SensorConfig, signals: InputSignals, layout: SensorLa
     start = boom_distances(SCALAR_OPS, layout, 0.0, float(signals.target_roll_rad[0]),
                            float(signals.heave_m[0]))
     rngs = [np.random.default_rng([int(s), HEIGHT_SEED_TAG]) for s in seeds]
+    drops = [np.random.default_rng([int(s), HEIGHT_SEED_TAG, 1]) for s in seeds]
     return HeightSensorModel(kind, signals.dt_s, sensors.height_quantization_m, canopy, rngs,
-                             zeros, start)
+                             zeros, start, drops)
 
 
 def _shape_at(position_m: float, half_span_m: Any) -> Any:

@@ -14,7 +14,8 @@ Presets:
 - ``paper_rig``: the paper's rig: its servo valve (Moog G761 class) with catalogue tolerances,
   its 28 m boom with its first antisymmetric bending mode, and the hydraulic tolerances.
 - ``field_rig``: a sprayer in the field: a mobile proportional valve (overlap, hysteresis, null
-  shift, a flow gain that moves with oil temperature), the same boom and a softer spread.
+  shift, a flow gain that moves with oil temperature), the same boom and a softer spread, and
+  ultrasonic height sensors over a crop canopy (``PRESET_SENSORS``).
 
 Where no public figure was found the entry says so; its spread is then wide.
 """
@@ -34,6 +35,7 @@ from boom_plant_sim.plant import PLANT_SCALE_NAMES, PlantParams
 
 __all__ = [
     "PRESETS",
+    "PRESET_SENSORS",
     "RIG_FIELDS",
     "RIG_PARAMETER_NAMES",
     "Distribution",
@@ -172,6 +174,16 @@ PRESETS: Final[Mapping[str, Mapping[str, Distribution]]] = MappingProxyType({
             "travel, about ±7 %); after the installer's null adjustment: ±0.2 V", -0.2, 0.2),
     }),
 })
+
+
+PRESET_SENSORS: Final[Mapping[str, Mapping[str, str]]] = MappingProxyType({
+    "ideal": MappingProxyType({}),
+    "paper_rig": MappingProxyType({}),
+    "field_rig": MappingProxyType({"height_sensor": "ultrasonic", "height_target": "canopy"}),
+})
+"""The height sensors each preset carries where the scenario's ``sensors`` section names none:
+the paper's lasers on soil, or on the field rig the ultrasonic sensors of commercial boom
+height systems (NORAC UC5, boom_plant_sim.height_sensors) over a crop canopy."""
 
 
 def draw_rig(parameters: Mapping[str, Distribution], n: int,

@@ -46,6 +46,7 @@ from boom_plant_sim.profiles import (
     read_limited,
 )
 from boom_plant_sim.rig_presets import (
+    PRESET_SENSORS,
     PRESETS,
     RIG_PARAMETER_NAMES,
     Distribution,
@@ -625,17 +626,19 @@ def _metrics(
     return resolved(window, "metrics.period_s")
 
 
-def _resolved_sensors(values: Mapping[str, Any]) -> dict[str, Any]:
+def _resolved_sensors(values: Mapping[str, Any], preset: str) -> dict[str, Any]:
     """Fill every None of the sensors section.
 
-    The kind defaults to the laser and the target to soil; then the kind's figures fill the
-    rest (the noise too, when the file leaves it out).
+    The kind and target default to the rig preset's (`rig_presets.PRESET_SENSORS`), else to
+    the laser on soil; then the kind's figures fill the rest (the noise too, when the file
+    leaves it out).
     """
     sensors = dict(values)
     sensors["dropouts"] = tuple(Dropout(**d) for d in sensors["dropouts"])
+    carried = PRESET_SENSORS[preset]
     for key, fallback in (("height_sensor", "laser"), ("height_target", "soil")):
         if sensors[key] is None:
-            sensors[key] = fallback
+            sensors[key] = carried.get(key, fallback)
     kind = HEIGHT_SENSOR_KINDS[sensors["height_sensor"]]
     for key, figure in (("height_noise_std_m", kind.noise_std_m),
                         ("height_update_hz", kind.update_hz),
@@ -670,7 +673,7 @@ def _scenario(values: Mapping[str, Any], source: str) -> Scenario:
         }
     )
     target_roll = _profile(values["target"]["roll"], "target.roll", source)
-    sensors = _resolved_sensors(values["sensors"])
+    sensors = _resolved_sensors(values["sensors"], values["rig"]["preset"])
     scenario = Scenario(
         name=values["name"],
         duration_s=duration,

@@ -1,13 +1,15 @@
-"""Authenticated links to the actuator: a sequence counter and an HMAC tag on every message.
+"""Authenticated links to the actuator: a sequence counter and a MAC tag on every message.
 
-Pure Python (the standard library's ``hmac``; no ROS). Every message that can move the valve
-(the controller's command, the standby's, the mux's choice, the operator's manual command)
-carries two fields beside its data: ``sequence`` (uint64) and ``tag`` (uint64). The sender
-(`Signer`) sets the sequence to ``max(previous + 1, CLOCK_MONOTONIC in ns)`` and the tag to the
-first 8 bytes of HMAC-SHA256 over the link's name, the sequence, the stamp and the data, keyed
-with the installation's key file. The receiver (`Verifier`) accepts a message only when
+Pure Python (the standard library's ``hashlib``; no ROS). Every message that can move the valve
+(the controller's command, the standby's, the mux's choice, the operator's manual command, and
+upstream of them the roll estimate, the cylinder setpoint and the cylinder state the chain
+computes them from) carries two fields beside its data: ``sequence`` (uint64) and ``tag``
+(uint64). The sender (`Signer`) sets the sequence to ``max(previous + 1, CLOCK_MONOTONIC in
+ns)`` and the tag to the 64-bit keyed BLAKE2b MAC (RFC 7693) over the link's name, the sequence, the
+stamp and the data, keyed with the installation's key file. The receiver (`Verifier`) accepts
+a message only when
 
-- its tag is the HMAC of what it carries (a node without the key cannot make one);
+- its tag is the MAC of what it carries (a node without the key cannot make one);
 - its sequence is above the last accepted one (a recorded message cannot be sent again);
 - its sequence, read as the sender's monotonic time, is within ``max_age_ns`` of the
   receiver's own monotonic clock (a message held back and sent later is stale).
@@ -32,6 +34,7 @@ import secrets
 import stat
 import struct
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,32 +46,44 @@ __all__ = [
     "KEY_BYTES",
     "KEY_FILE_PARAM",
     "LINKS",
+    "InputLinks",
     "LinkCounters",
     "LinkKeys",
     "Signer",
     "Verifier",
     "load_key",
+    "sign_message",
     "sign_valve_command",
+    "signed_again",
     "valve_payload",
+    "verify_message",
     "verify_valve_command",
     "write_key",
 ]
 
 KEY_BYTES = 32
-"""Key length: 256 bits, the HMAC-SHA256 block's natural key size (RFC 2104 section 3)."""
+"""Key length: 256 bits (keyed BLAKE2b takes keys of up to 64 bytes, RFC 7693 section 2.5)."""
 TAG_BYTES = 8
-"""The tag: HMAC-SHA256 truncated to 64 bits (RFC 2104 section 5 allows truncation to half the
-hash or more for a short-lived link; SecOC on CAN commonly carries 24 to 64 bits). Forging
-one by guessing takes 2^63 tries on average, against a valve link of 2000 messages a second."""
+"""The tag: keyed BLAKE2b with a 64-bit output (RFC 7693: the output length is a parameter of
+the hash, and BLAKE2 in keyed mode is a MAC by itself, without HMAC's two passes). Forging one
+by guessing takes 2^63 tries on average, against a link of 2000 messages a second; SecOC on CAN
+commonly carries 24 to 64 bits. BLAKE2b rather than HMAC-SHA256 for speed: 0.9 against 5.2 us
+a message here (about ten messages a control period are signed or checked in the graph)."""
 DEFAULT_MAX_AGE_S = 0.5
 """Freshness bound of a message's sequence against the receiver's monotonic clock: 1000
 control periods of 0.5 ms, above any delay of the chain that still gives a useful command
 (the valve watchdog nulls the valve long before), below what a replay attack needs to matter."""
-LINKS = ("valve_command", "valve_manual", "valve_applied")
+LINKS = ("valve_command", "valve_manual", "valve_applied", "roll_estimate",
+         "cylinder_setpoint", "cylinder_state")
 """The authenticated links: the controller-side command (controller, standby, mux output),
-the operator's manual command in override, and what the driver applied (in simulation that
-message is the valve: the plant moves the spool with it). The name is hashed with the
-message, so a tag made for one link is refused on the others."""
+the operator's manual command in override, what the driver applied (in simulation that
+message is the valve: the plant moves the spool with it), and the chain's inputs: the roll
+estimate (estimator to setpoint generator), the cylinder setpoint (to the controller) and the
+cylinder state (the cylinder sensor's driver, or the simulated plant, to the setpoint
+generator, the controller and the valve driver's stroke limits). The name is hashed with the
+message, so a tag made for one link is refused on the others. The height sensors' Range
+messages have no fields for a tag: the estimator's health checks are their guard
+(docs/SECURITY.md)."""
 
 KEY_FILE_PARAM = Param(
     "link_key_file", "",
@@ -142,9 +157,15 @@ def write_key(path: str | Path) -> Path:
     return p
 
 
-def _tag(key: bytes, link: bytes, sequence: int, stamp_ns: int, payload: bytes) -> int:
-    mac = hmac.digest(key, link + _HEADER.pack(sequence, stamp_ns) + payload, hashlib.sha256)
-    return int.from_bytes(mac[:TAG_BYTES], "big")
+def _mac(key: bytes) -> Any:
+    """The keyed BLAKE2b state of ``key``, copied for every message (`_tag`)."""
+    return hashlib.blake2b(key=key, digest_size=TAG_BYTES)
+
+
+def _tag(mac: Any, link: bytes, sequence: int, stamp_ns: int, payload: bytes) -> int:
+    h = mac.copy()
+    h.update(link + _HEADER.pack(sequence, stamp_ns) + payload)
+    return int.from_bytes(h.digest(), "big")
 
 
 def _link_name(link: str) -> bytes:
@@ -163,7 +184,8 @@ class Signer:
     """
 
     def __init__(self, key: bytes, link: str, clock_ns: object = None) -> None:
-        self._key = bytes(key)
+        self._mac = _mac(bytes(key))
+        self.link = link
         self._link = _link_name(link)
         self._clock = clock_ns if callable(clock_ns) else time.monotonic_ns
         self._last = 0
@@ -171,7 +193,7 @@ class Signer:
     def sign(self, stamp_ns: int, payload: bytes) -> tuple[int, int]:
         """(sequence, tag) of a message stamped ``stamp_ns`` carrying ``payload``."""
         seq = self._last = max(self._last + 1, int(self._clock()))
-        return seq, _tag(self._key, self._link, seq, stamp_ns, payload)
+        return seq, _tag(self._mac, self._link, seq, stamp_ns, payload)
 
 
 @dataclass
@@ -203,7 +225,8 @@ class Verifier:
                  clock_ns: object = None) -> None:
         if max_age_ns <= 0:
             raise ValueError(f"max_age_ns = {max_age_ns!r}: must be > 0")
-        self._key = bytes(key)
+        self._mac = _mac(bytes(key))
+        self.link = link
         self._link = _link_name(link)
         self._clock = clock_ns if callable(clock_ns) else time.monotonic_ns
         self.max_age_ns = int(max_age_ns)
@@ -218,7 +241,7 @@ class Verifier:
         """
         c = self.counters
         if not hmac.compare_digest(
-                _tag(self._key, self._link, sequence, stamp_ns, payload).to_bytes(8, "big"),
+                _tag(self._mac, self._link, sequence, stamp_ns, payload).to_bytes(8, "big"),
                 (tag & 0xFFFF_FFFF_FFFF_FFFF).to_bytes(8, "big")):
             c.bad_tag += 1
             return "bad tag"
@@ -245,21 +268,112 @@ def _valve_data(msg: Any) -> bytes:
                        bool(msg.enabled))
 
 
-def sign_valve_command(signer: Signer | None, msg: Any) -> Any:
-    """Set ``msg.sequence`` and ``msg.tag`` of a boom_msgs/ValveCommand; returns ``msg``.
+_STATE = struct.Struct("<ddddd")
+_SETPOINT = struct.Struct("<dddd?")
+_ROLL = struct.Struct("<dd?dIIII")
+
+
+def _state_data(msg: Any) -> bytes:
+    return _STATE.pack(float(msg.position_m), float(msg.velocity_m_s), float(msg.pressure_a_pa),
+                       float(msg.pressure_b_pa), float(msg.load_pressure_pa))
+
+
+def _setpoint_data(msg: Any) -> bytes:
+    return _SETPOINT.pack(float(msg.position_m), float(msg.velocity_m_s),
+                          float(msg.acceleration_m_s2), float(msg.jerk_m_s3), bool(msg.valid))
+
+
+def _roll_data(msg: Any) -> bytes:
+    h, y = [float(v) for v in msg.heights_m], [float(v) for v in msg.sensor_positions_m]
+    ok, st = [bool(v) for v in msg.sensor_valid], [int(v) for v in msg.sensor_status]
+    # the arrays' lengths first, so that no two messages hash the same bytes
+    return (_ROLL.pack(float(msg.roll_rad), float(msg.roll_rate_rad_s), bool(msg.valid),
+                       float(msg.held_for_s), len(h), len(y), len(ok), len(st))
+            + struct.pack(f"<{len(h)}d{len(y)}d{len(ok)}?{len(st)}B", *h, *y, *ok, *st))
+
+
+_DATA = {"valve_command": _valve_data, "valve_manual": _valve_data,
+         "valve_applied": _valve_data, "roll_estimate": _roll_data,
+         "cylinder_setpoint": _setpoint_data, "cylinder_state": _state_data}
+"""Per link, the authenticated data of its message (its header stamp is added apart)."""
+
+
+def sign_message(signer: Signer | None, msg: Any) -> Any:
+    """Set ``msg.sequence`` and ``msg.tag`` for the signer's link; returns ``msg``.
 
     A no-op without a signer (an unauthenticated link). Call it after every other field.
     """
     if signer is not None:
-        msg.sequence, msg.tag = signer.sign(_stamp_ns(msg), _valve_data(msg))
+        msg.sequence, msg.tag = signer.sign(_stamp_ns(msg), _DATA[signer.link](msg))
     return msg
 
 
-def verify_valve_command(verifier: Verifier | None, msg: Any) -> str | None:
-    """`Verifier.check` of a boom_msgs/ValveCommand; None (accepted) without a verifier."""
+def signed_again(signer: Signer | None, msg: Any) -> Any:
+    """``msg`` to send once more: without a signer itself, else a copy under a new sequence.
+
+    A receiver refuses a sequence it has taken, so a repeat needs a new one; the copy (a
+    ROS message's fields, shallow) leaves the message already sent unchanged, as the
+    in-process bus requires (boom_ros_toolkit.ros_intra).
+    """
+    if signer is None:
+        return msg
+    fields = type(msg).get_fields_and_field_types()
+    return sign_message(signer, type(msg)(**{f: getattr(msg, f) for f in fields}))
+
+
+def verify_message(verifier: Verifier | None, msg: Any) -> str | None:
+    """`Verifier.check` of a message of the verifier's link; None (accepted) without one."""
     if verifier is None:
         return None
-    return verifier.check(int(msg.sequence), int(msg.tag), _stamp_ns(msg), _valve_data(msg))
+    return verifier.check(int(msg.sequence), int(msg.tag), _stamp_ns(msg),
+                          _DATA[verifier.link](msg))
+
+
+def sign_valve_command(signer: Signer | None, msg: Any) -> Any:
+    """`sign_message` of a boom_msgs/ValveCommand."""
+    return sign_message(signer, msg)
+
+
+def verify_valve_command(verifier: Verifier | None, msg: Any) -> str | None:
+    """`verify_message` of a boom_msgs/ValveCommand."""
+    return verify_message(verifier, msg)
+
+
+class InputLinks:
+    """A node's authenticated inputs: by input name, the link it comes on and its verifier.
+
+    `accept` checks a message (`verify_message`), counts what it refuses and tells ``log``
+    about the 1st, 10th, 100th, ... refusal of each input. Without a key every message is
+    accepted and every count stays 0.
+
+    Args:
+        keys: The node's `LinkKeys`.
+        inputs: Input name (as the node's diagnostics call it) to link name (`LINKS`).
+        log: Where a refusal is said (the node's error log).
+    """
+
+    def __init__(self, keys: LinkKeys, inputs: Mapping[str, str],
+                 log: Callable[[str], Any]) -> None:
+        self.verifiers = {name: keys.verifier(link) for name, link in inputs.items()}
+        self.counters = {name: v.counters if v is not None else LinkCounters()
+                         for name, v in self.verifiers.items()}
+        self._log = log
+
+    def accept(self, name: str, msg: Any) -> bool:
+        """True when ``msg`` on input ``name`` is authentic and fresh (or there is no key)."""
+        why = verify_message(self.verifiers[name], msg)
+        if why is None:
+            return True
+        n = self.counters[name].refused
+        if str(n).rstrip("0") == "1":  # the 1st, 10th, 100th, ...
+            self._log(f"refused {name} message #{n} (sequence {msg.sequence}): {why}; only "
+                      "the holder of the link key sends it (docs/SECURITY.md)")
+        return False
+
+    def report(self, values: dict[str, Any]) -> None:
+        """Add ``refused_<input>`` counts to a diagnostics value map."""
+        for name, c in self.counters.items():
+            values[f"refused_{name}"] = c.refused
 
 
 class LinkKeys:

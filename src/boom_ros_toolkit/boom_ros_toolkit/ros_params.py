@@ -363,8 +363,9 @@ def link_keys_or_destroy(node: Node, schema: Schema, values: Mapping[str, Any]) 
                              ) from None
     if not keys.authenticated:
         node.get_logger().warning(
-            "link_key_file is empty: the valve links of this node are not authenticated, so "
-            "any node on the domain can send what it takes (docs/SECURITY.md)")
+            "link_key_file is empty: the links of this node to the valve are not "
+            "authenticated, so any node on the domain can send what it takes "
+            "(docs/SECURITY.md)")
     return keys
 
 

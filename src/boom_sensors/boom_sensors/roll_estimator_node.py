@@ -50,8 +50,9 @@ from sensor_msgs.msg import Range
 from boom_msgs.msg import RollEstimate
 from boom_ros_toolkit import ros_intra as intra
 from boom_ros_toolkit.clock_jump import LeftoverFilter
+from boom_ros_toolkit.link_auth import sign_message, signed_again
 from boom_ros_toolkit.ros_clock import JumpWatchedClock, now_ns_of
-from boom_ros_toolkit.ros_params import declare_schema_or_destroy, run_node
+from boom_ros_toolkit.ros_params import declare_schema_or_destroy, link_keys_or_destroy, run_node
 from boom_ros_toolkit.ros_qos import PUBLISH_QOS, SUBSCRIBE_QOS
 from boom_ros_toolkit.ros_view import ViewedPublisher, flush_views
 from boom_ros_toolkit.stamp_pairing import LiveSlotPairer, stamp_ns
@@ -96,6 +97,7 @@ class RollEstimatorNode(Node):
         super().__init__("roll_estimator", **kwargs)
         self.values = declare_schema_or_destroy(self, SCHEMA, self._apply)
         v = self.values
+        self._sign = link_keys_or_destroy(self, SCHEMA, v).signer("roll_estimate")
         self.names = sensor_names(v["sensor_names"])
         self.frames = [v["sensor_frame_prefix"] + n for n in self.names]
         self.estimator = HealthEstimator(len(self.names), health_config(v))
@@ -164,6 +166,7 @@ class RollEstimatorNode(Node):
 
     def _republish(self) -> None:
         if self._last is not None:
+            self._last = signed_again(self._sign, self._last)
             self._pub.publish(self._last)
 
     def _on_period(self, t_ns: int, msgs: list[Any]) -> None:
@@ -185,6 +188,7 @@ class RollEstimatorNode(Node):
         out.sensor_status = list(sample.sensor_status)
         out.valid = sample.valid
         out.held_for_s = sample.held_for_s
+        sign_message(self._sign, out)
         self._pub.publish(out)
         self._last = out
 

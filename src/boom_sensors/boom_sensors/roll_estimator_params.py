@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from boom_ros_toolkit.decimation import view_rate_param
+from boom_ros_toolkit.link_auth import KEY_FILE_PARAM
 from boom_ros_toolkit.schema import Param, Schema, topic_name_problem
 from boom_sensors.sensor_health import HealthConfig
 
@@ -14,6 +15,9 @@ __all__ = ["MAX_SENSORS", "SCHEMA", "health_config", "sensor_names"]
 
 MAX_SENSORS = 16
 """Most sensors on one boom (commercial systems carry 2 to 7; oversized lists are refused)."""
+STUCK_UPDATE_PERIODS = 3.0
+"""Shortest stuck_time_s, in update periods, for a sensor that holds its reading: two lost
+readings in a row repeat one value for three periods."""
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,31}")
 
 
@@ -48,6 +52,12 @@ def _check_sensors(v: Mapping[str, Any]) -> str | None:
     problem = topic_name_problem(v["output_topic"])
     if problem is not None:
         return f"output_topic = {v['output_topic']!r}: not a valid topic name: {problem}"
+    upd, stuck = v["sensor_update_period_s"], v["stuck_time_s"]
+    if upd > 0.0 and 0.0 < stuck < STUCK_UPDATE_PERIODS * upd:
+        return (f"stuck_time_s = {stuck!r}, sensor_update_period_s = {upd!r}: a sensor that "
+                "holds its reading between updates repeats it after a lost reading; allowed: "
+                f"stuck_time_s 0 (off) or at least {STUCK_UPDATE_PERIODS:g} update periods "
+                f"({STUCK_UPDATE_PERIODS * upd:g} s)")
     if v["min_height_m"] >= v["max_height_m"]:
         return (f"min_height_m = {v['min_height_m']!r}, max_height_m = {v['max_height_m']!r}: "
                 "min_height_m must be less than max_height_m")
@@ -103,6 +113,11 @@ SCHEMA = Schema(
         Param("stuck_time_s", 0.1, "Within stuck_band_m of one value for longer than this: "
               "STUCK; 0 = off (needed for a noise-free sensor; docs/SAFETY.md)",
               unit="s", min=0.0, max=100.0),
+        Param("sensor_update_period_s", 0.0, "Interval between the height sensors' new "
+              "readings when they update more slowly than they are read (an output held "
+              "between updates: 0.1 s for 10 Hz ultrasonic sensors); the spike test gives a "
+              "jump at least this long to build up. 0: a new reading every period (the lasers)",
+              unit="s", min=0.0, max=10.0),
         Param("stuck_band_m", 1e-4, "Band of 'the same value' for STUCK, and the quantisation "
               "allowance of the spike test (one 0.1 mm step of the simulated laser)",
               unit="m", min=0.0, max=0.1),
@@ -117,6 +132,7 @@ SCHEMA = Schema(
         Param("pairing_timeout_s", 0.25, "Wall time a period waits for a silent sensor before "
               "it completes without it (must stay below plant_sim's lockstep_timeout_s, 1 s)",
               unit="s", min=0.001, max=10.0),
+        KEY_FILE_PARAM,
     ),
     cross_checks=(_check_sensors,),
 )
@@ -128,6 +144,6 @@ def health_config(values: Mapping[str, Any]) -> HealthConfig:
         "sensor_timeout_s", "hold_max_s", "min_height_m", "max_height_m", "height_noise_std_m",
         "max_roll_rate_rad_s", "max_height_rate_m_s", "stuck_time_s", "stuck_band_m",
         "outlier_residual_m", "stamp_future_tolerance_s", "stamp_max_age_s",
-        "single_sensor_max_s",
+        "single_sensor_max_s", "sensor_update_period_s",
     )
     return HealthConfig(**{n: float(values[n]) for n in names})

@@ -21,7 +21,9 @@ systems (codes as the SENSOR_* constants of boom_msgs/RollEstimate), checked in 
   roughly 0.2^(N−1), so 0.1 s at 2 kHz never trips it (docs/SAFETY.md: a 100 Hz sensor should
   use 0.3 s). A noise-free sensor needs ``stuck_time_s: 0`` (check off);
 - SPIKE: a jump from the last good reading larger than physically possible,
-  ``(|y| max_roll_rate_rad_s + max_height_rate_m_s) Δt + 8 √2 σ + stuck_band_m``, or, with three
+  ``(|y| max_roll_rate_rad_s + max_height_rate_m_s) Δt + 8 √2 σ + stuck_band_m`` (Δt since the
+  last good reading, at least ``sensor_update_period_s`` for a sensor that holds its output
+  between updates), or, with three
   or more candidate sensors, a residual of the least-squares line beyond ``outlier_residual_m``;
 - OK.
 
@@ -93,6 +95,10 @@ class HealthConfig:
         stamp_max_age_s: Largest stamp lag behind the node clock (s).
         single_sensor_max_s: Longest single-sensor estimate after the last fit through two or
             more sensors (s); 0 = off (fewer than two sensors: hold, then invalid).
+        sensor_update_period_s: Interval between the sensors' new readings (s) when they
+            update more slowly than they are read (an analogue output held between updates);
+            a jump after a held reading has had this long to build up. 0: a new reading every
+            period.
     """
 
     sensor_timeout_s: float = 0.01
@@ -108,6 +114,18 @@ class HealthConfig:
     stamp_future_tolerance_s: float = 0.02
     stamp_max_age_s: float = 0.2
     single_sensor_max_s: float = 5.0
+    sensor_update_period_s: float = 0.0
+
+    def spike_allowance_m(self, position_m: float, dt_s: float) -> float:
+        """Largest jump from the last good reading, ``dt_s`` after it, that is not a SPIKE.
+
+        ``dt_s`` is floored at the sensors' update period: a reading held since the last
+        update stands for a boom that has been moving all along.
+        """
+        dt = max(dt_s, self.sensor_update_period_s)
+        return ((abs(position_m) * self.max_roll_rate_rad_s + self.max_height_rate_m_s) * dt
+                + SPIKE_NOISE_SIGMAS * math.sqrt(2.0) * self.height_noise_std_m
+                + self.stuck_band_m)
 
 
 SINGLE_SENSOR_MIN_LEVER = 0.5
@@ -268,10 +286,7 @@ class HealthEstimator:
             else:
                 tr.stuck_ref_m, tr.stuck_since_ns = h, t_ns
         if tr.good_m is not None and tr.good_ns is not None:
-            dt = max(t_ns - tr.good_ns, 0) * _NS
-            allowed = ((abs(position_m) * c.max_roll_rate_rad_s + c.max_height_rate_m_s) * dt
-                       + SPIKE_NOISE_SIGMAS * math.sqrt(2.0) * c.height_noise_std_m
-                       + c.stuck_band_m)
+            allowed = c.spike_allowance_m(position_m, max(t_ns - tr.good_ns, 0) * _NS)
             if abs(h - tr.good_m) > allowed:
                 return SPIKE, None
         return OK, h
@@ -410,9 +425,14 @@ class HealthEstimator:
         self._centre_m = self._centre_ns = None
 
     def _rate(self, roll_rad: float, t_ns: int) -> float:
-        """Finite difference to the previous good roll (rad/s); 0 for the first."""
+        """Finite difference to the previous good roll (rad/s); 0 for the first.
+
+        Over at least the sensors' update period: a roll read from held readings changes
+        in steps, each the motion of a whole update period.
+        """
         if self._rate_ns is not None and t_ns > self._rate_ns:
-            return (roll_rad - self.roll_rad) / ((t_ns - self._rate_ns) * _NS)
+            dt = max((t_ns - self._rate_ns) * _NS, self.config.sensor_update_period_s)
+            return (roll_rad - self.roll_rad) / dt
         return 0.0
 
     def _single_usable(self, position_m: float, positions_m: Sequence[float], t_ns: int) -> bool:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -370,8 +371,23 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
               "uncertain): every plant is the same; use --rig paper_rig or field_rig",
               file=sys.stderr)
     started = time.perf_counter()
+    if args.jobs < 1:
+        raise CliError(f"--jobs {args.jobs}: allowed 1 or more worker processes")
+
+    def reruns(c: str) -> Callable[[int, int], None]:
+        def show(done: int, total: int) -> None:
+            if done == 0:
+                print(f"boom-sim: montecarlo {c}: {total} of {args.n} plants leave the batch "
+                      "path (the chain's checks: a height sensor not OK, a soft stroke limit, "
+                      "...); they run one at a time through the chain", file=sys.stderr)
+            elif sys.stderr.isatty():
+                sys.stderr.write(f"\rmontecarlo {c}: chain runs {done}/{total}")
+                sys.stderr.flush()
+        return show
+
     rows = run_montecarlo(scenario, controllers, args.n, _seed("--mc-seed", args.mc_seed),
-                          progress=lambda c: _progress(f"montecarlo {c} x{args.n}"))
+                          progress=lambda c: _progress(f"montecarlo {c} x{args.n}"),
+                          rerun=not args.no_rerun, jobs=args.jobs, on_rerun=reruns)
     _done(f"montecarlo x{args.n}", started)
     summ = summary(rows)
     summ.update({"scenario": scenario.name, "rig": scenario.rig_preset, "mc_seed": args.mc_seed,
@@ -472,6 +488,13 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--controllers", default="arc,pi",
                     help="comma-separated controllers (default arc,pi)")
     mc.add_argument("--mc-seed", type=int, default=0, help="seed of the plant draws")
+    mc.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes for the plants that run one at a time through the "
+                         "graph's chain (default: one per core)")
+    mc.add_argument("--no-rerun", action="store_true",
+                    help="keep the batch rows of plants the chain's checks would take off the "
+                         "batch path (faster; their rows say from when on they are not the "
+                         "chain's: chain_trip_s)")
     mc.set_defaults(func=cmd_montecarlo)
     cal = sub.add_parser("calibrate", help="the plant's calibration figures against the paper's")
     out(cal)

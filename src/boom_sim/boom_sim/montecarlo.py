@@ -18,7 +18,7 @@ import numpy as np
 
 from boom_plant_sim.rig_presets import draw_rig
 from boom_plant_sim.scenario import Scenario
-from boom_sim.batch import BatchMember, run_batch
+from boom_sim.batch import BatchMember, RerunFn, run_batch
 from boom_sim.simulate import ControlConfig, ProgressFn
 
 __all__ = ["MAX_PLANTS", "run_montecarlo", "summary", "write_report"]
@@ -29,8 +29,14 @@ MAX_PLANTS = 100_000
 def run_montecarlo(scenario: Scenario, controllers: Sequence[str], n: int, seed: int,
                    control: ControlConfig | None = None,
                    progress: Callable[[str], ProgressFn | None] | None = None,
+                   rerun: bool = True, jobs: int = 1,
+                   on_rerun: Callable[[str], RerunFn | None] | None = None,
                    ) -> dict[str, list[dict[str, Any]]]:
-    """Per controller, the metrics of the N drawn plants (batch rows, with ``rig`` values)."""
+    """Per controller, the metrics of the N drawn plants (batch rows, with ``rig`` values).
+
+    ``rerun``, ``jobs``: as `run_batch` (a plant the graph's chain would take off the batch
+    path runs again on its own); ``on_rerun(controller)``: its progress callback.
+    """
     if not 1 <= n <= MAX_PLANTS:
         raise ValueError(f"--n {n}: allowed 1 to {MAX_PLANTS}")
     draws = draw_rig(scenario.rig, n, seed)
@@ -39,7 +45,8 @@ def run_montecarlo(scenario: Scenario, controllers: Sequence[str], n: int, seed:
     out = {}
     for c in controllers:
         out[c] = run_batch(scenario, c, members, control,
-                           progress=None if progress is None else progress(c))
+                           progress=None if progress is None else progress(c), rerun=rerun,
+                           jobs=jobs, on_rerun=None if on_rerun is None else on_rerun(c))
     return out
 
 
@@ -47,7 +54,10 @@ def summary(rows: Mapping[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Summarise the runs: per controller and per pair of controllers.
 
     Per controller: the lost share and why, M_e median and p95 (true and measured roll, over
-    all plants, lost ones included); per pair, the median of the paired M_e ratio.
+    all plants, lost ones included), how many plants ran on their own through the graph's
+    chain (``chain_runs``) and how many batch rows are not the chain's past a trip of its
+    checks (``batch_rows_past_a_trip``, 0 unless run without reruns); per pair, the median
+    of the paired M_e ratio.
     """
     out: dict[str, Any] = {"controllers": {}, "pairs": {}}
 
@@ -74,6 +84,10 @@ def summary(rows: Mapping[str, list[dict[str, Any]]]) -> dict[str, Any]:
             "Me_deg_median": stat(me, 50), "Me_deg_p95": stat(me, 95),
             "Me_measured_deg_median": stat(mm, 50), "Me_measured_deg_p95": stat(mm, 95),
             "Me_deg_median_of_kept": stat(me[~lost], 50) if (~lost).any() else None,
+            "chain_runs": sum(bool(r.get("single_run")) for r in rs),
+            "batch_rows_past_a_trip": sum(
+                1 for r in rs if not r.get("single_run") and r.get("chain_trip_s") is not None
+                and (r["lost_at_s"] is None or r["chain_trip_s"] < r["lost_at_s"])),
         }
     names = list(rows)
     for i, a in enumerate(names):

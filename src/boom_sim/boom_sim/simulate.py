@@ -34,6 +34,7 @@ from boom_arc_controller.controllers import (
 from boom_arc_controller.setpoint import SetpointConfig, SetpointGenerator
 from boom_model.array_ops import SCALAR_OPS, Ops
 from boom_model.nominal_model import SuspensionModel
+from boom_plant_sim.height_sensors import HEIGHT_SENSOR_KINDS, estimator_parameters
 from boom_plant_sim.plant import PlantParams
 from boom_plant_sim.rig import SimulatedRig
 from boom_plant_sim.rig_presets import nominal_rig, truth_params
@@ -41,6 +42,7 @@ from boom_plant_sim.run_stats import STRIKE_ROLL_RAD
 from boom_plant_sim.scenario import Scenario, SensorConfig
 from boom_plant_sim.sensor_models import LASER_MAX_RANGE_M, LASER_MIN_RANGE_M, SensorLayout
 from boom_plant_sim.signals import InputSignals, input_signals
+from boom_sensors.roll_estimator_params import SCHEMA as ESTIMATOR_SCHEMA
 from boom_sim.chain import ChainParams, ChainStats, OfflineChain, float32
 
 __all__ = [
@@ -51,6 +53,7 @@ __all__ = [
     "chain_for",
     "run_chain",
     "run_loop",
+    "sensor_chain_params",
     "simulate",
 ]
 
@@ -122,6 +125,7 @@ def run_loop(
     on_step: Callable[..., None],
     zeros: Any = 0.0,
     progress: ProgressFn | None = None,
+    screen: Any = None,
 ) -> tuple[list[Any], Any]:
     """The vectorised closed loop of the batch path: ``zeros`` is np.zeros(N) for N runs.
 
@@ -132,7 +136,11 @@ def run_loop(
     pass every period through unchanged, so a batch member gives the single run's trace
     (`run_chain`; tests/boom_sim/test_simulate.py holds them to 1e-9); scenarios with faults
     or sensor dropouts need the single run (`boom_sim.batch.run_batch` refuses them).
-    ``zeros`` 0.0 runs the same loop with floats.
+    ``zeros`` 0.0 runs the same loop with floats. ``screen``
+    (`boom_sim.batch.ChainScreen`: where the chain would leave this path) gets each period's
+    heights as the wire carries them with the roll (``heights(k, (left, right), roll)``), the
+    measured cylinder state (``state(k, stroke, p_a, p_b)``) and the command with the
+    measured stroke (``command(k, stroke, voltage)``).
 
     ``on_step(k, roll_err, roll_meas, stroke, setpoint, u, p_load, ctrl)`` is called after
     each control period with the true and measured signals of that period.
@@ -158,11 +166,18 @@ def run_loop(
         # roll estimate: paper eq. 1 on the heights as the wire carries them; without a
         # reading the last estimate is held (the batch path runs no such scenario)
         if m.left_ok and m.right_ok:
-            roll_meas = atan((wire(m.height_left_m) - wire(m.height_right_m)) / spacing)
+            h_left, h_right = wire(m.height_left_m), wire(m.height_right_m)
+            roll_meas = atan((h_left - h_right) / spacing)
+            if screen is not None:
+                screen.heights(k, (h_left, h_right), roll_meas)
         y_m = m.stroke_meas_m
+        if screen is not None:
+            screen.state(k, y_m, m.pressure_a_meas_pa, m.pressure_b_meas_pa)
         v_hat = observer.update(y_m)
         sp = setpoint.step(roll_meas, y_m)
         u_cmd = ctrl.step(sp, y_m, v_hat, m.pressure_a_meas_pa - m.pressure_b_meas_pa)
+        if screen is not None:
+            screen.command(k, y_m, u_cmd)
         u_now = u_hold if delayed else u_cmd
         u_hold = u_cmd
         on_step(k, m.roll_to_target_rad, roll_meas, m.stroke_m, sp.position_m, u_now,
@@ -176,14 +191,36 @@ def run_loop(
 
 
 def chain_for(control: ControlConfig, controller: str, dt_s: float,
-              params: ChainParams | None = None) -> OfflineChain:
-    """The graph's chain (estimator, gates, valve logic) for ``control`` and ``controller``."""
+              params: ChainParams | None = None,
+              sensors: SensorConfig | None = None) -> OfflineChain:
+    """The graph's chain (estimator, gates, valve logic) for ``control`` and ``controller``.
+
+    ``sensors``: the rig's height sensors; their kind sets the messages' measuring range, and
+    the estimator's parameters for their update rate and noise where ``params`` gives none
+    (`sensor_chain_params`). None: the paper's lasers.
+    """
     law = LawConfig(controller=controller, arc=control.arc, pi=control.pi,
                     observer=control.observer)
     lay = control.layout
+    limits = (LASER_MIN_RANGE_M, LASER_MAX_RANGE_M)
+    if sensors is not None:
+        kind = HEIGHT_SENSOR_KINDS[sensors.height_sensor]
+        limits = (kind.min_range_m, kind.max_range_m)
+        params = params or sensor_chain_params(sensors)
     return OfflineChain(dt_s, law, SuspensionModel(), control.setpoint,
-                        (lay.left_position_m, lay.right_position_m), params,
-                        (LASER_MIN_RANGE_M, LASER_MAX_RANGE_M))
+                        (lay.left_position_m, lay.right_position_m), params, limits)
+
+
+def sensor_chain_params(sensors: SensorConfig) -> ChainParams:
+    """The nodes' default parameters with the roll estimator set for the rig's height sensors.
+
+    The values `boom_plant_sim.height_sensors.estimator_parameters` gives for the sensors'
+    update rate and noise (none for the lasers), as the graph's bring-up sets them.
+    """
+    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m)
+    if not est:
+        return ChainParams()
+    return ChainParams(estimator={**ESTIMATOR_SCHEMA.defaults(), **est})
 
 
 def run_chain(
@@ -210,7 +247,7 @@ def run_chain(
     """
     n = signals.n_steps
     rig = SimulatedRig(SCALAR_OPS, signals, params, sensors, [seed], control.layout, 0.0)
-    chain = chain_for(control, controller, signals.dt_s, chain_params)
+    chain = chain_for(control, controller, signals.dt_s, chain_params, sensors)
     law = chain.controller.stage.law
     gate = chain.setpoint
     delayed = control.compute_delay_steps == 1

@@ -464,15 +464,17 @@ def write_bag(
                     roll_rad=float(g["roll_measured_rad"][i]), roll_rate_rad_s=nan,
                     heights_m=np.zeros(0), sensor_positions_m=np.zeros(0),
                     sensor_valid=np.zeros(0, dtype=bool), valid=True,
-                    sensor_status=np.zeros(0, dtype=np.uint8), held_for_s=0.0), ns)
+                    sensor_status=np.zeros(0, dtype=np.uint8), held_for_s=0.0,
+                    sequence=0, tag=0), ns)
                 emit("/boom/cylinder/state", T["boom_msgs/msg/CylinderState"](
                     header=Header(stamp=stamp, frame_id="boom_cylinder"),
                     position_m=float(g["stroke_m"][i]), velocity_m_s=nan, pressure_a_pa=nan,
-                    pressure_b_pa=nan, load_pressure_pa=float(g["load_pressure_pa"][i])), ns)
+                    pressure_b_pa=nan, load_pressure_pa=float(g["load_pressure_pa"][i]),
+                    sequence=0, tag=0), ns)
                 emit("/boom/cylinder/setpoint", T["boom_msgs/msg/CylinderSetpoint"](
                     header=Header(stamp=stamp, frame_id="boom_cylinder"),
                     position_m=float(g["setpoint_m"][i]), velocity_m_s=nan,
-                    acceleration_m_s2=nan, jerk_m_s3=nan, valid=True), ns)
+                    acceleration_m_s2=nan, jerk_m_s3=nan, valid=True, sequence=0, tag=0), ns)
                 emit("/boom/valve/applied", T["boom_msgs/msg/ValveCommand"](
                     header=Header(stamp=stamp, frame_id="boom_valve"),
                     voltage_v=float(g["valve_v"][i]), saturated=False, enabled=True,
