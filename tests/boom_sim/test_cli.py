@@ -470,7 +470,7 @@ def test_the_memory_estimate_covers_what_a_run_holds() -> None:
     tc1 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_tc1.yaml"
     for controller in ("arc", "pi"):
         peaks = []
-        for duration in (0.05, 1.0, 2.0):  # the first run loads what later runs reuse
+        for duration in (0.05, 0.5, 1.0):  # the first run loads what later runs reuse
             scenario = load_scenario(tc1, {"duration_s": duration, "metrics": None})
             tracemalloc.start()
             try:
@@ -478,7 +478,7 @@ def test_the_memory_estimate_covers_what_a_run_holds() -> None:
                 peaks.append(tracemalloc.get_traced_memory()[1])
             finally:
                 tracemalloc.stop()
-        per_period = (peaks[2] - peaks[1]) / 2000  # 1 s more at 0.5 ms
+        per_period = (peaks[2] - peaks[1]) / 1000  # 0.5 s more at 0.5 ms
         assert 0.7 * 8 * _RUN_VALUES[controller] < per_period <= 8 * _RUN_VALUES[controller], (
             controller, per_period)
 

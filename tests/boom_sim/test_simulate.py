@@ -71,12 +71,13 @@ def _assert_identical(a: RunResult, b: RunResult) -> None:
 
 
 def test_same_scenario_and_seed_give_bit_identical_traces(tc1_short: Scenario) -> None:
-    first = simulate(tc1_short, "arc")
-    second = simulate(tc1_short, "arc")
-    assert len(first.trace.data["t_s"]) == round(22.0 / tc1_short.control_period_s)
+    # 6 s: past the second block of noise samples (4096 periods each)
+    first = simulate(tc1_short, "arc", duration_s=6.0)
+    second = simulate(tc1_short, "arc", duration_s=6.0)
+    assert len(first.trace.data["t_s"]) == round(6.0 / tc1_short.control_period_s)
     _assert_identical(first, second)
     # a freshly loaded copy of the scenario gives the same run too
-    _assert_identical(first, simulate(_tc1(duration_s=22.0), "arc"))
+    _assert_identical(first, simulate(_tc1(duration_s=22.0), "arc", duration_s=6.0))
 
 
 def test_a_different_seed_gives_a_different_trace(tc1_short: Scenario) -> None:

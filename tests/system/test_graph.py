@@ -43,15 +43,17 @@ def _graph(controller: str = "arc", duration_s: float = 2.0,
     }, domain_id=next(_domains), intra_process=intra_process)
 
 
-TC1_GRAPH_S = 20.0
-"""Test condition 1's first two cycles: the equivalence holds for any length, and the full
-40 s of the paper's figures go through the graph in `make demo` and docs/RESULTS.md."""
+TC1_GRAPH_S = 12.0
+"""Test condition 1's first 12 s (1.2 cycles; the indices over the default window of a run
+that short, the same offline): the equivalence holds for any length, and the full 40 s of
+the paper's figures go through the graph in `make demo` and docs/RESULTS.md."""
 
 
 @pytest.fixture(scope="module")
 def tc1_graph_and_offline() -> dict[str, tuple[dict, dict]]:
     """Paper test condition 1 (TC1_GRAPH_S) through the graph and offline, per controller."""
-    scenario = load_scenario(TC1, {"duration_s": TC1_GRAPH_S})
+    # plant_sim drops the scenario's window for a shorter run (the default rule), as here
+    scenario = load_scenario(TC1, {"duration_s": TC1_GRAPH_S, "metrics": None})
     out = {}
     for c in ("arc", "pi", "passive"):
         graph = run_in_process(str(TC1), c, CONFIG, duration_s=TC1_GRAPH_S,

@@ -20,11 +20,18 @@ from boom_bringup.ros_graph import run_in_process
 from boom_plant_sim.scenario import load_scenario
 from boom_sim.simulate import run_metrics, simulate
 from domains import domain_ids
+from fault_runs import run_fault
 
 ROOT = Path(__file__).resolve().parents[2]
 FAULTS = sorted((ROOT / "scenarios" / "faults").glob("*.yaml"))
 DOMAIN = next(domain_ids(113, 6))
 """One id for every run: each graph is alone in this process, with discovery off."""
+SHARED = ("tc1_dropout_0p1s", "tc1_dropout_2s", "tc1_no_reading_0p5s", "tc1_spike_train",
+          "tc1_stuck")
+"""Scenarios whose graph run (default parameters) tests/fault_runs.py keeps for the session:
+test_sensor_faults.py runs them too. Not the 6 s dropout on the ISO 8608 road: there the
+graph with the probe of fault_runs (a subscriber more on /boom/roll) gave M_e 0.470° against
+0.426° offline, outside the 2 %, where the graph without it agrees."""
 
 
 @pytest.fixture(scope="module")
@@ -48,12 +55,15 @@ def test_fault_scenario_offline_equals_graph(path: Path, local_discovery: None) 
     scenario = load_scenario(path)
     result = simulate(scenario, "arc")
     offline = run_metrics(result, scenario)
-    # lockstep_timeout_s 3 s: a stall of this shared machine must not lose a period that the
-    # chain answers (a lost period is a 0 V period in both, but only where the chain loses it);
-    # a period the chain does lose costs that much wall time (tc1_stop_state: 3)
-    graph: dict[str, Any] = run_in_process(
-        str(path), "arc", ROOT / "config", domain_id=DOMAIN,
-        extra_params={"plant_sim": {"lockstep_timeout_s": 3.0}})
+    graph: dict[str, Any]
+    if path.stem in SHARED:  # the run test_sensor_faults.py asserts the behaviour of
+        graph = run_fault(path.stem).metrics
+    else:
+        # lockstep_timeout_s 3 s: a stall of this shared machine must not lose a period that
+        # the chain answers (a lost period is a 0 V period in both, but only where the chain
+        # loses it); a period the chain does lose costs that much wall time (tc1_stop_state: 3)
+        graph = run_in_process(str(path), "arc", ROOT / "config", domain_id=DOMAIN,
+                               extra_params={"plant_sim": {"lockstep_timeout_s": 3.0}})
     for key in ("Me_deg", "mu_deg", "sigma_deg"):
         assert offline[key] == pytest.approx(graph[key], rel=0.02), (key, offline, graph)
     assert result.chain is not None
