@@ -131,7 +131,7 @@ def test_the_estimator_is_set_for_the_sensors_it_reads() -> None:
 
     sc = load_scenario(TC1, {"duration_s": 2.0, "metrics": {"window_s": 1.0}, "sensors": {
         "height_sensor": "ultrasonic", "height_target": "canopy"}})
-    est = sensor_chain_params(sc.sensors).estimator
+    est = sensor_chain_params(sc.sensors, sc.control_period_s).estimator
     assert (est["sensor_update_period_s"], est["stuck_time_s"]) == pytest.approx((0.1, 1.0))
     assert est["height_noise_std_m"] == US.noise_std_m
     params = truth_params(sc.plant_scales, nominal_rig(sc.rig))
@@ -153,3 +153,21 @@ def test_the_range_messages_say_what_the_sensor_is() -> None:
     assert r.radiation_type == Range.ULTRASOUND
     assert (r.min_range, r.max_range) == pytest.approx((0.23, 3.05))
     assert _range_msg("x").radiation_type == Range.INFRARED
+
+
+def test_the_estimator_settings_follow_the_sensors_real_update_interval() -> None:
+    from boom_plant_sim.height_sensors import estimator_parameters
+
+    # a reading every period (0, or at least the control rate): the defaults, but the noise
+    assert estimator_parameters(0.0, 0.5e-3, DT) == {}
+    assert estimator_parameters(2000.0, 0.5e-3, DT) == {}
+    assert estimator_parameters(5000.0, 3e-3, DT) == {"height_noise_std_m": 3e-3}
+    # 20 Hz read at 2 kHz: a new reading every 100 periods; ten readings of stuck time
+    radar = estimator_parameters(20.0, 5e-3, DT)
+    assert radar == pytest.approx({"sensor_update_period_s": 0.05, "stuck_time_s": 0.5,
+                                   "height_noise_std_m": 5e-3})
+    # 700 Hz at 2 kHz: every 3 periods (the model's interval, not 1/700 s); the stuck time
+    # never below the default 0.1 s
+    fast = estimator_parameters(700.0, 1e-3, DT)
+    assert fast["sensor_update_period_s"] == pytest.approx(3 * DT)
+    assert fast["stuck_time_s"] == 0.1

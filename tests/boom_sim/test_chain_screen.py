@@ -103,3 +103,16 @@ def test_the_cases_trip_as_designed() -> None:
     trips = [_first_not_ok(HealthConfig(stuck_time_s=0.02), fast, r) for r in range(6)]
     assert trips[1] == 200 and trips[3] == 300 and trips[4] == 400
     assert 100 < trips[2] <= 100 + 0.02 / (DT_NS * 1e-9) + 1
+
+
+def test_a_command_the_valve_would_clip_or_slew_leaves_the_batch_path() -> None:
+    values = VALVE_SCHEMA.defaults()
+    screen = ChainScreen(HealthConfig(), POS, LIMITS, values, 3, DT_NS)
+    screen.command(0, np.zeros(3), np.array([9.9, -10.5, np.nan]))
+    assert screen.trip_k.tolist() == [-1, 0, 0]
+    assert [TRIP_REASONS[w] for w in screen.why[1:]] == [
+        "beyond the valve's voltage limit", "non-finite command"]
+    slewed = ChainScreen(HealthConfig(), POS, LIMITS, {**values, "slew_rate_v_s": 100.0}, 2,
+                         DT_NS)
+    slewed.command(4, np.zeros(2), np.zeros(2))
+    assert slewed.trip_k.tolist() == [4, 4]

@@ -293,9 +293,11 @@ def _scenario_overrides(
     plant: dict[str, Any] = {"scenario": str(path), "metrics_out": metrics_out, "mode": mode}
     if duration_s is not None:
         plant["duration_s"] = float(duration_s)
-    sensors = load_scenario(path).sensors
+    loaded = load_scenario(path)
+    sensors = loaded.sensors
     out = {"plant_sim": plant}
-    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m)
+    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m,
+                               loaded.control_period_s)
     if est:
         out["roll_estimator"] = est
     return out

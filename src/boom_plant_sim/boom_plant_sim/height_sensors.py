@@ -105,19 +105,34 @@ several thousand years of 10 Hz readings; a sensor that really sticks is caught 
 (ultrasonic) or 0.5 s (radar)."""
 
 
-def estimator_parameters(update_hz: float, noise_std_m: float) -> dict[str, float]:
+def estimator_parameters(update_hz: float, noise_std_m: float,
+                         dt_s: float) -> dict[str, float]:
     """The roll_estimator parameters for height sensors of this update rate and noise.
 
-    Sensors read every period (``update_hz`` 0, the lasers) keep the node's defaults ({}); a
-    slower sensor holds its output between updates, so the estimator is told the update
-    period (the spike test's shortest Δt), the stuck time is ``STUCK_READINGS`` readings and
-    the noise σ is the sensor's.
+    ``dt_s``: the control period the sensors are read at. A sensor with a new reading every
+    period (``update_hz`` 0 or at least the control rate, the lasers) keeps the node's
+    defaults, but for a noise σ other than the default's; a slower sensor holds its output
+    between updates (`HeightSensorModel`: every round(1 / (f dt)) periods), so the estimator
+    is told that update period (the spike test's shortest Δt), the stuck time is
+    ``STUCK_READINGS`` readings (never below the default 0.1 s) and the noise σ is the
+    sensor's.
     """
-    if update_hz <= 0.0:
-        return {}
-    period = 1.0 / update_hz
-    return {"sensor_update_period_s": period, "stuck_time_s": STUCK_READINGS * period,
+    out: dict[str, float] = {}
+    if noise_std_m != DEFAULT_NOISE_STD_M:
+        out["height_noise_std_m"] = noise_std_m
+    every = max(1, round(1.0 / (update_hz * dt_s))) if update_hz > 0 else 1
+    if every <= 1:
+        return out
+    period = every * dt_s
+    return {**out, "sensor_update_period_s": period,
+            "stuck_time_s": max(STUCK_READINGS * period, DEFAULT_STUCK_TIME_S),
             "height_noise_std_m": noise_std_m}
+
+
+DEFAULT_NOISE_STD_M = 0.5e-3
+"""The roll estimator's default height_noise_std_m (the paper's laser)."""
+DEFAULT_STUCK_TIME_S = 0.1
+"""The roll estimator's default stuck_time_s."""
 
 
 class HeightSensorModel:

@@ -4,13 +4,13 @@ Every run of the batch has its own plant parameters (scale factors) and its own 
 they share the scenario's input profiles and the controller configuration. The loop is
 boom_sim.simulate.run_loop, the fault-free chain with numpy arrays, so each member
 reproduces its single run through the graph's chain (to rounding of the library maths;
-tests/boom_sim/test_simulate.py checks it) for as long as the roll estimator classes both
-height sensors OK. `HealthScreen` watches every member for the first period in which the
-estimator would not (a reading out of range, stuck, or a jump beyond the spike allowance); a
-member that trips before its boom is lost is run again on its own through the chain, so every
-row is the single run's. A member that trips only once lost keeps the batch row: its verdict,
-time and reason are the single run's, and ``estimator_trip_s`` says from when on its indices
-are those of a chain without the health checks.
+tests/boom_sim/test_simulate.py checks it) for as long as the chain passes it through
+unchanged. `ChainScreen` watches every member for the first period in which it would not (a
+height sensor not OK, an input the gates reject, a command the valve logic changes); a member
+that gets there before its boom is lost is run again on its own through the chain, and its row
+is the single run's. A member that trips only once lost keeps the batch row: its verdict, time
+and reason are the single run's, and ``chain_trip_s`` says from when on its indices are those
+of a chain without those checks.
 
 Scenarios with faults or sensor dropouts are refused: their holds and health decisions
 differ per member and run one plant at a time. The metrics are accumulated on line, so
@@ -53,7 +53,8 @@ __all__ = ["TRIP_REASONS", "BatchMember", "ChainScreen", "run_batch", "stack_par
 
 
 TRIP_REASONS = ("height sensor not OK", "soft stroke limit", "non-finite command",
-                "roll estimate out of bounds", "cylinder state out of bounds")
+                "roll estimate out of bounds", "cylinder state out of bounds",
+                "beyond the valve's voltage limit", "valve slew limit")
 """Why the chain would leave the batch path (``chain_trip_why``)."""
 
 
@@ -72,8 +73,9 @@ class ChainScreen:
       an input: the roll or its rate (the estimator's difference over at least the update
       period) beyond `InputBounds`, or a cylinder state outside them (the setpoint bounds
       lie 6-11x above anything the generator produces and are not checked);
-    - the valve logic (`boom_drivers.valve_logic.ValveLogic`) would refuse the command: it
-      drives further out within ``soft_limit_m`` of an end stop, or it is not finite.
+    - the valve logic (`boom_drivers.valve_logic.ValveLogic`) would refuse or change the
+      command: it drives further out within ``soft_limit_m`` of an end stop, it is not
+      finite, it lies beyond ``max_voltage_v`` (clipped), or a slew limit is set.
 
     ``trip_k`` is -1 for a run that never tripped, ``why`` the index into TRIP_REASONS.
     """
@@ -87,6 +89,8 @@ class ChainScreen:
         self._hi = min(hi32, config.max_height_m)
         self._allow = [config.spike_allowance_m(p, dt_ns * 1e-9) for p in positions_m]
         soft = float(valve["soft_limit_m"])
+        self._max_v = float(valve["max_voltage_v"])
+        self._slew = float(valve["slew_rate_v_s"]) > 0.0
         self._edge = float(valve["end_stop_m"]) - soft if soft > 0.0 else None
         self._dt_ns = dt_ns
         self.dt_s = dt_ns * 1e-9
@@ -141,11 +145,15 @@ class ChainScreen:
 
     def command(self, k: int, stroke_m: np.ndarray, voltage_v: np.ndarray) -> None:
         """Period k's command and the measured stroke the valve logic holds when it comes."""
+        self._trip(k, ~np.isfinite(voltage_v), 2)
         if self._edge is not None:
             e = self._edge
             out = ((stroke_m >= e) & (voltage_v > 0.0)) | ((stroke_m <= -e) & (voltage_v < 0.0))
             self._trip(k, out | (~np.isfinite(stroke_m) & (voltage_v != 0.0)), 1)
-        self._trip(k, ~np.isfinite(voltage_v), 2)
+        # the valve clips to its limit and limits the slew: either changes the command
+        self._trip(k, np.abs(voltage_v) > self._max_v, 5)
+        if self._slew:
+            self._trip(k, np.ones(self.trip_k.shape, dtype=bool), 6)
 
 
 @dataclass(frozen=True)
@@ -203,8 +211,11 @@ def run_batch(
             (scenario, controller, members[lo:hi], control, duration_s,
              progress if lo == 0 else None) for lo, hi in chunks], len(chunks)) for row in part]
     nominal = nominal_rig(scenario.rig)
+    # a trip acts on the next period's voltage (the command is held one period); without
+    # that delay on the same period's, so a trip in the period of the loss counts too
+    slack = 1e-12 if control.compute_delay_steps == 1 else -1e-12
     again = [i for i, row in enumerate(rows) if rerun and row["chain_trip_s"] is not None
-             and (row["lost_at_s"] is None or row["chain_trip_s"] < row["lost_at_s"] - 1e-12)]
+             and (row["lost_at_s"] is None or row["chain_trip_s"] < row["lost_at_s"] - slack)]
     tasks = [(scenario, controller, control, members[i],
               truth_params(members[i].plant_scales,
                            nominal if members[i].rig is None else members[i].rig),
@@ -262,7 +273,7 @@ def _batch_rows(scenario: Scenario, controller: str, members: Sequence[BatchMemb
     sensors = scenario.sensors
     kind = HEIGHT_SENSOR_KINDS[sensors.height_sensor]
     lay = control.layout
-    chain_params = sensor_chain_params(sensors)
+    chain_params = sensor_chain_params(sensors, dt)
     screen = ChainScreen(health_config(chain_params.estimator),
                          (lay.left_position_m, lay.right_position_m),
                          (kind.min_range_m, kind.max_range_m), chain_params.valve, n,

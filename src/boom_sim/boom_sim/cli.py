@@ -488,9 +488,9 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--controllers", default="arc,pi",
                     help="comma-separated controllers (default arc,pi)")
     mc.add_argument("--mc-seed", type=int, default=0, help="seed of the plant draws")
-    mc.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+    mc.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)),
                     help="worker processes for the plants that run one at a time through the "
-                         "graph's chain (default: one per core)")
+                         "graph's chain (default: one per core this process may use)")
     mc.add_argument("--no-rerun", action="store_true",
                     help="keep the batch rows of plants the chain's checks would take off the "
                          "batch path (faster; their rows say from when on they are not the "

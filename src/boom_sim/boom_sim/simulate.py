@@ -206,18 +206,19 @@ def chain_for(control: ControlConfig, controller: str, dt_s: float,
     if sensors is not None:
         kind = HEIGHT_SENSOR_KINDS[sensors.height_sensor]
         limits = (kind.min_range_m, kind.max_range_m)
-        params = params or sensor_chain_params(sensors)
+        params = params or sensor_chain_params(sensors, dt_s)
     return OfflineChain(dt_s, law, SuspensionModel(), control.setpoint,
                         (lay.left_position_m, lay.right_position_m), params, limits)
 
 
-def sensor_chain_params(sensors: SensorConfig) -> ChainParams:
+def sensor_chain_params(sensors: SensorConfig, dt_s: float) -> ChainParams:
     """The nodes' default parameters with the roll estimator set for the rig's height sensors.
 
     The values `boom_plant_sim.height_sensors.estimator_parameters` gives for the sensors'
-    update rate and noise (none for the lasers), as the graph's bring-up sets them.
+    update rate and noise at the control period ``dt_s`` (none for the paper's lasers), as the
+    graph's bring-up sets them.
     """
-    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m)
+    est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m, dt_s)
     if not est:
         return ChainParams()
     return ChainParams(estimator={**ESTIMATOR_SCHEMA.defaults(), **est})
