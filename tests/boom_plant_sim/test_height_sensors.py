@@ -156,7 +156,7 @@ def test_the_range_messages_say_what_the_sensor_is() -> None:
 
 
 def test_the_estimator_settings_follow_the_sensors_real_update_interval() -> None:
-    from boom_plant_sim.height_sensors import estimator_parameters
+    from boom_sim.simulate import estimator_parameters
 
     # a reading every period (0, or at least the control rate): the defaults, but the noise
     assert estimator_parameters(0.0, 0.5e-3, DT) == {}

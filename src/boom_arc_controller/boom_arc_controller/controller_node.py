@@ -54,7 +54,7 @@ from boom_arc_controller.input_guards import (
 )
 from boom_msgs.msg import ControllerStatus, CylinderSetpoint, CylinderState, ValveCommand
 from boom_ros_toolkit import ros_intra as intra
-from boom_ros_toolkit.link_auth import InputLinks, sign_valve_command
+from boom_ros_toolkit.link_auth import InputLinks, sign_valve_command, signed_again
 from boom_ros_toolkit.ros_clock import JumpWatchedClock, restart_if_due
 from boom_ros_toolkit.ros_messages import time_of_ns, valve_command_msg
 from boom_ros_toolkit.ros_params import (
@@ -226,14 +226,8 @@ class ControllerNode(Node):
     # --- outputs
     def _emit(self, stamp_ns: int, command: Command, repeat: bool) -> None:
         """Publish the gate's command (``repeat``: the cached message again)."""
-        if repeat:
-            if self._sign is not None:  # the same command under a new sequence: the valve
-                old = self._cmd           # refuses a sequence it has seen
-                self._cmd = valve_command_msg()
-                self._cmd.header.stamp = old.header.stamp
-                self._cmd.voltage_v, self._cmd.saturated, self._cmd.enabled = (
-                    old.voltage_v, old.saturated, old.enabled)
-                sign_valve_command(self._sign, self._cmd)
+        if repeat:  # under a new sequence: the valve refuses a sequence it has seen
+            self._cmd = signed_again(self._sign, self._cmd)
             self.pub_cmd.publish(self._cmd)
             return
         if command.entered_hold:

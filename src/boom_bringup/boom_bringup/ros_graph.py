@@ -283,11 +283,11 @@ def _scenario_overrides(
     """plant_sim's scenario, and the roll estimator's settings for the scenario's sensors.
 
     Height sensors slower than the control rate get the estimator parameters
-    `boom_plant_sim.height_sensors.estimator_parameters` gives them (the offline chain
+    `boom_sim.simulate.estimator_parameters` gives them (the offline chain
     uses the same, boom_sim.simulate.sensor_chain_params); extra parameters override them.
     """
-    from boom_plant_sim.height_sensors import estimator_parameters
     from boom_plant_sim.scenario import load_scenario
+    from boom_sim.simulate import estimator_parameters
 
     path = find_scenario(scenario).resolve()
     plant: dict[str, Any] = {"scenario": str(path), "metrics_out": metrics_out, "mode": mode}

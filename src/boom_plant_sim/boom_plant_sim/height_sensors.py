@@ -36,10 +36,9 @@ __all__ = [
     "CANOPY_STEP_M",
     "HEIGHT_SENSOR_KINDS",
     "HEIGHT_TARGETS",
-    "STUCK_READINGS",
     "HeightSensorKind",
     "HeightSensorModel",
-    "estimator_parameters",
+    "update_every",
 ]
 
 HEIGHT_TARGETS: Final = ("soil", "canopy")
@@ -96,43 +95,9 @@ CANOPY_STEP_M = 0.01
 every this far (about 7 periods at 3 m/s and 0.5 ms), 30 times finer than the ultrasonic's
 0.3 m footprint and 500 times finer than the field's correlation length."""
 
-STUCK_READINGS = 10
-"""The roll estimator's stuck time, in readings, for a sensor slower than the control rate. A
-reading repeats when its echo is lost (the kinds' dropout probabilities, at most 2 %) or when
-a new one lands in the 0.1 mm stuck band of the last (about 3 % at the ultrasonic's 2 mm
-noise): about 5 % per reading, so ten in a row come about 5e-12 per reading, once in
-several thousand years of 10 Hz readings; a sensor that really sticks is caught after 1 s
-(ultrasonic) or 0.5 s (radar)."""
-
-
-def estimator_parameters(update_hz: float, noise_std_m: float,
-                         dt_s: float) -> dict[str, float]:
-    """The roll_estimator parameters for height sensors of this update rate and noise.
-
-    ``dt_s``: the control period the sensors are read at. A sensor with a new reading every
-    period (``update_hz`` 0 or at least the control rate, the lasers) keeps the node's
-    defaults, but for a noise σ other than the default's; a slower sensor holds its output
-    between updates (`HeightSensorModel`: every round(1 / (f dt)) periods), so the estimator
-    is told that update period (the spike test's shortest Δt), the stuck time is
-    ``STUCK_READINGS`` readings (never below the default 0.1 s) and the noise σ is the
-    sensor's.
-    """
-    out: dict[str, float] = {}
-    if noise_std_m != DEFAULT_NOISE_STD_M:
-        out["height_noise_std_m"] = noise_std_m
-    every = max(1, round(1.0 / (update_hz * dt_s))) if update_hz > 0 else 1
-    if every <= 1:
-        return out
-    period = every * dt_s
-    return {**out, "sensor_update_period_s": period,
-            "stuck_time_s": max(STUCK_READINGS * period, DEFAULT_STUCK_TIME_S),
-            "height_noise_std_m": noise_std_m}
-
-
-DEFAULT_NOISE_STD_M = 0.5e-3
-"""The roll estimator's default height_noise_std_m (the paper's laser)."""
-DEFAULT_STUCK_TIME_S = 0.1
-"""The roll estimator's default stuck_time_s."""
+def update_every(update_hz: float, dt_s: float) -> int:
+    """Control periods between a sensor's new readings (1: every period; ``update_hz`` 0)."""
+    return max(1, round(1.0 / (update_hz * dt_s))) if update_hz > 0 else 1
 
 
 class HeightSensorModel:
@@ -156,7 +121,7 @@ class HeightSensorModel:
                  dropout_rngs: list[np.random.Generator] | None = None) -> None:
         self.kind = kind
         self._q = quantization_m
-        self._every = max(1, round(1.0 / (kind.update_hz * dt_s))) if kind.update_hz > 0 else 1
+        self._every = update_every(kind.update_hz, dt_s)
         self._a = 1.0 - math.exp(-dt_s / kind.response_s) if kind.response_s > 0 else 1.0
         self._rngs = rngs
         self._drop_rngs = rngs if dropout_rngs is None else dropout_rngs

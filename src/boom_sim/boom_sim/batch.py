@@ -100,7 +100,7 @@ class ChainScreen:
         self._since = [np.zeros(n, dtype=np.int64) for _ in positions_m]
         self._prev = [np.full(n, np.nan) for _ in positions_m]
         self._bounds = InputBounds()
-        self._rate_dt_s = max(dt_ns * 1e-9, config.sensor_update_period_s)
+        self._rate_dt_s = max(self.dt_s, config.sensor_update_period_s)
         self._roll = np.full(n, np.nan)
 
     def _trip(self, k: int, bad: np.ndarray, why: int) -> None:
@@ -207,7 +207,7 @@ def run_batch(
     if len(chunks) == 1:
         rows = _batch_rows(scenario, controller, members, control, duration_s, progress)
     else:
-        rows = [row for part in _forked(_chunk_rows, [
+        rows = [row for part in _forked(_batch_rows, [
             (scenario, controller, members[lo:hi], control, duration_s,
              progress if lo == 0 else None) for lo, hi in chunks], len(chunks)) for row in part]
     nominal = nominal_rig(scenario.rig)
@@ -298,22 +298,17 @@ MIN_CHUNK = 50
 the Python loop outweighs what a second core gives."""
 
 
-def _chunk_rows(task: tuple[Any, ...]) -> list[dict[str, Any]]:
-    return _batch_rows(*task)
-
-
 RerunFn = Callable[[int, int], None]
 _TASKS: list[tuple[Any, ...]] = []
 
 
 def _run_task(i: int) -> Any:
     fn, args = _TASKS[i]
-    return fn(args)
+    return fn(*args)
 
 
-def _forked(fn: Callable[[tuple[Any, ...]], Any], tasks: list[tuple[Any, ...]],
-            jobs: int) -> Any:
-    """``fn(task)`` for every task on ``jobs`` forked processes, yielded in order.
+def _forked(fn: Callable[..., Any], tasks: list[tuple[Any, ...]], jobs: int) -> Any:
+    """``fn(*task)`` for every task on ``jobs`` forked processes, yielded in order.
 
     The workers inherit the tasks (fork): a Scenario does not pickle. Only from a process
     without ROS threads, as the boom-sim command line and the benchmarks are.
@@ -328,18 +323,14 @@ def _forked(fn: Callable[[tuple[Any, ...]], Any], tasks: list[tuple[Any, ...]],
         _TASKS.clear()
 
 
-def _single_row_task(task: tuple[Any, ...]) -> dict[str, Any]:
-    return _single_row(*task)
-
-
 def _single_rows(tasks: list[tuple[Any, ...]], jobs: int,
                  on_rerun: RerunFn | None) -> list[dict[str, Any]]:
     """The members' rows run one at a time, on ``jobs`` forked worker processes (1: here)."""
     out: list[dict[str, Any]] = []
     if on_rerun is not None and tasks:
         on_rerun(0, len(tasks))
-    rows = (map(_single_row_task, tasks) if jobs <= 1 or len(tasks) < 2
-            else _forked(_single_row_task, tasks, jobs))
+    rows = (itertools.starmap(_single_row, tasks) if jobs <= 1 or len(tasks) < 2
+            else _forked(_single_row, tasks, jobs))
     for row in rows:
         out.append(row)
         if on_rerun is not None:

@@ -34,7 +34,7 @@ from boom_arc_controller.controllers import (
 from boom_arc_controller.setpoint import SetpointConfig, SetpointGenerator
 from boom_model.array_ops import SCALAR_OPS, Ops
 from boom_model.nominal_model import SuspensionModel
-from boom_plant_sim.height_sensors import HEIGHT_SENSOR_KINDS, estimator_parameters
+from boom_plant_sim.height_sensors import HEIGHT_SENSOR_KINDS, update_every
 from boom_plant_sim.plant import PlantParams
 from boom_plant_sim.rig import SimulatedRig
 from boom_plant_sim.rig_presets import nominal_rig, truth_params
@@ -43,14 +43,17 @@ from boom_plant_sim.scenario import Scenario, SensorConfig
 from boom_plant_sim.sensor_models import LASER_MAX_RANGE_M, LASER_MIN_RANGE_M, SensorLayout
 from boom_plant_sim.signals import InputSignals, input_signals
 from boom_sensors.roll_estimator_params import SCHEMA as ESTIMATOR_SCHEMA
+from boom_sensors.sensor_health import HealthConfig
 from boom_sim.chain import ChainParams, ChainStats, OfflineChain, float32
 
 __all__ = [
     "CONTROLLER_NAMES",
+    "STUCK_READINGS",
     "ControlConfig",
     "RunResult",
     "Trace",
     "chain_for",
+    "estimator_parameters",
     "run_chain",
     "run_loop",
     "sensor_chain_params",
@@ -211,12 +214,44 @@ def chain_for(control: ControlConfig, controller: str, dt_s: float,
                         (lay.left_position_m, lay.right_position_m), params, limits)
 
 
+STUCK_READINGS = 10
+"""The roll estimator's stuck time, in readings, for a sensor slower than the control rate. A
+reading repeats when its echo is lost (the kinds' dropout probabilities, at most 2 %) or when
+a new one lands in the 0.1 mm stuck band of the last (about 3 % at the ultrasonic's 2 mm
+noise): about 5 % per reading, so ten in a row come about 5e-12 per reading, once in
+several thousand years of 10 Hz readings; a sensor that really sticks is caught after 1 s
+(ultrasonic) or 0.5 s (radar)."""
+
+
+def estimator_parameters(update_hz: float, noise_std_m: float,
+                         dt_s: float) -> dict[str, float]:
+    """The roll_estimator parameters for height sensors of this update rate and noise.
+
+    ``dt_s``: the control period the sensors are read at. A sensor with a new reading every
+    period (``update_hz`` 0 or at least the control rate, the lasers) keeps the node's
+    defaults, but for a noise σ other than the default's; a slower sensor holds its output
+    between updates (every `height_sensors.update_every` periods), so the estimator is told
+    that update period (the spike test's shortest Δt), the stuck time is ``STUCK_READINGS``
+    readings (never below the default) and the noise σ is the sensor's.
+    """
+    default = HealthConfig()
+    out: dict[str, float] = {}
+    if noise_std_m != default.height_noise_std_m:
+        out["height_noise_std_m"] = noise_std_m
+    every = update_every(update_hz, dt_s)
+    if every <= 1:
+        return out
+    period = every * dt_s
+    return {**out, "sensor_update_period_s": period,
+            "stuck_time_s": max(STUCK_READINGS * period, default.stuck_time_s),
+            "height_noise_std_m": noise_std_m}
+
+
 def sensor_chain_params(sensors: SensorConfig, dt_s: float) -> ChainParams:
     """The nodes' default parameters with the roll estimator set for the rig's height sensors.
 
-    The values `boom_plant_sim.height_sensors.estimator_parameters` gives for the sensors'
-    update rate and noise at the control period ``dt_s`` (none for the paper's lasers), as the
-    graph's bring-up sets them.
+    The values `estimator_parameters` gives for the sensors' update rate and noise at the
+    control period ``dt_s`` (none for the paper's lasers), as the graph's bring-up sets them.
     """
     est = estimator_parameters(sensors.height_update_hz, sensors.height_noise_std_m, dt_s)
     if not est:
